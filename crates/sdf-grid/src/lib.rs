@@ -26,10 +26,12 @@ pub mod error;
 pub mod generate;
 pub mod grid;
 pub mod math;
+pub mod mesh;
 pub mod query;
 pub mod shape;
 
 pub use error::{Result, SdfError};
 pub use grid::{DEFAULT_MEMORY_LIMIT, FieldKind, GridSpec, SdfGrid};
 pub use query::DistanceGradient;
+pub use mesh::{MeshReport, TriMesh};
 pub use shape::Shape;

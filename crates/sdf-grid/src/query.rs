@@ -240,9 +240,9 @@ mod tests {
         let g = Vector::new(0.0, 1.0, 0.0);
         let grid = linear_grid(0.1, g, 0.0);
         let b = grid.spec().bounds();
-        let far = Point::new(b.max.x + 50.0, 0.1, b.min.z - 3.0);
+        let far = Point::new(b.max.x + 50.0, -0.3, b.min.z - 3.0);
         let d = grid.distance(&far);
-        assert!((d - 0.1).abs() < 1e-13);
+        assert!((d + 0.3).abs() < 1e-13);
         let dg = grid.distance_and_gradient(&far);
         assert_eq!(dg.gradient.x, 0.0);
         assert!((dg.gradient.y - 1.0).abs() < 1e-12);
