@@ -22,6 +22,7 @@
 //! # Ok::<(), sdf_grid::SdfError>(())
 //! ```
 
+pub mod cache;
 pub mod error;
 pub mod generate;
 pub mod grid;

@@ -1,6 +1,8 @@
 //! The fast sweeping method for the Eikonal equation |∇u| = 1 (Zhao 2005): Gauss-Seidel
 //! updates in the 8 alternating axis orders, repeated until nothing changes.
 
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+
 use crate::grid::GridSpec;
 use crate::math::Real;
 
@@ -49,23 +51,35 @@ pub struct SweepReport {
 /// `values` (metres, non-negative, x-fastest) hold the known distances at frozen nodes and
 /// an upper bound elsewhere (`f64::INFINITY`, or a cap for band-limited fields: a node
 /// never rises above its starting value, so a cap stops the sweep where it is reached).
-/// The upwind update is first-order accurate; see `docs/` for the measured error.
+/// The upwind update is first-order accurate; `docs/accuracy.md` gives the measured error.
+///
+/// Runs on as many threads as the current rayon pool has; the result is bitwise the same
+/// for any thread count.
 pub fn fast_sweep(spec: &GridSpec, values: &mut [Real], frozen: &[bool], opts: &SweepOptions) -> SweepReport {
     let n = spec.node_count();
     assert_eq!(values.len(), n, "one value per node");
     assert_eq!(frozen.len(), n, "one flag per node");
-    let mut report = SweepReport::default();
+    let threads = rayon::current_num_threads().clamp(1, spec.dims()[2]);
+    let u: Vec<AtomicU64> = values.iter().map(|v| AtomicU64::new(v.to_bits())).collect();
     // Locking (Bak, McLaughlin & Renzi 2010): a node is revisited only after a neighbour
     // dropped, so later sweeps and the confirming round cost little.
-    let mut active: Vec<bool> = frozen.iter().map(|f| !f).collect();
-    let unlock = opts.tolerance * spec.cell_size();
+    let active: Vec<AtomicBool> = frozen.iter().map(|f| AtomicBool::new(!f)).collect();
+    let progress: Vec<Progress> = (0..spec.dims()[2]).map(|_| Progress(AtomicUsize::new(0))).collect();
+    let field = Field {
+        spec,
+        u: &u,
+        active: &active,
+        frozen,
+        progress: &progress,
+        unlock: opts.tolerance * spec.cell_size(),
+    };
+    let mut report = SweepReport::default();
     for _ in 0..opts.max_rounds {
         let mut change: Real = 0.0;
         for dir in 0..8 {
-            let (c, u) =
-                sweep_once(spec, values, frozen, &mut active, unlock, [dir & 1 == 0, dir & 2 == 0, dir & 4 == 0]);
+            let (c, n) = field.sweep([dir & 1 == 0, dir & 2 == 0, dir & 4 == 0], threads);
             change = change.max(c);
-            report.updates += u;
+            report.updates += n;
         }
         report.rounds += 1;
         report.last_change = change;
@@ -74,42 +88,108 @@ pub fn fast_sweep(spec: &GridSpec, values: &mut [Real], frozen: &[bool], opts: &
             break;
         }
     }
+    for (v, a) in values.iter_mut().zip(&u) {
+        *v = Real::from_bits(a.load(Ordering::Relaxed));
+    }
     report
 }
 
-/// Rows of one z-plane updated together; see [`sweep_once`].
+/// A plane's progress counter, alone on its cache line so that the thread publishing it
+/// and the one waiting on the next plane's do not contend.
+#[repr(align(128))]
+struct Progress(AtomicUsize);
+
+/// Rows of one z-plane updated together; see [`Field::sweep_plane`].
 const ROWS_IN_FLIGHT: usize = 4;
 
-/// One Gauss-Seidel pass in the given axis directions; returns the largest decrease and
-/// the number of lowered nodes.
-///
-/// Each update depends on the one just before it in the row, and that chain of square
-/// roots, not memory, bounds a plain row loop. So blocks of [`ROWS_IN_FLIGHT`] rows are
-/// walked as a skewed wavefront: at step `s`, row `r` of the block updates its node
-/// `s - r`. Those nodes are independent of each other, and every node still sees exactly
-/// the neighbour values it would in the plain lexicographic order, so the result is
-/// bitwise that of the textbook sweep.
-fn sweep_once(
-    spec: &GridSpec,
-    u: &mut [Real],
-    frozen: &[bool],
-    active: &mut [bool],
+/// The sweep's shared state. Values live in atomics so that two threads can work on
+/// neighbouring planes at once without `unsafe`; relaxed loads and stores compile to
+/// plain moves, and each plane's progress counter orders the hand-over between threads.
+struct Field<'a> {
+    spec: &'a GridSpec,
+    u: &'a [AtomicU64],
+    active: &'a [AtomicBool],
+    frozen: &'a [bool],
+    /// Rows of each plane (in sweep order) finished in the current sweep.
+    progress: &'a [Progress],
+    /// Decrease that wakes the neighbours, metres.
     unlock: Real,
-    forward: [bool; 3],
-) -> (Real, u64) {
-    let [nx, ny, nz] = spec.dims();
-    let h = spec.cell_size();
-    let (sy, sz) = (nx, nx * ny);
-    let mut change: Real = 0.0;
-    let mut updates = 0u64;
-    let ord = |i: usize, n: usize, f: bool| if f { i } else { n - 1 - i };
-    for kk in 0..nz {
+}
+
+impl Field<'_> {
+    #[inline(always)]
+    fn get(&self, i: usize) -> Real {
+        Real::from_bits(self.u[i].load(Ordering::Relaxed))
+    }
+
+    /// One Gauss-Seidel pass in the given axis directions; returns the largest decrease
+    /// and the number of lowered nodes.
+    ///
+    /// Planes are dealt round-robin to `threads` threads. A plane's row block waits until
+    /// the plane before it has finished the same rows, the only new values it reads there;
+    /// the plane after it is behind, so it still holds the old values. Every node thus
+    /// sees exactly what the single-threaded lexicographic sweep would show it.
+    fn sweep(&self, forward: [bool; 3], threads: usize) -> (Real, u64) {
+        let nz = self.spec.dims()[2];
+        for p in self.progress {
+            p.0.store(0, Ordering::Relaxed);
+        }
+        if threads == 1 {
+            return (0..nz).fold((0.0 as Real, 0u64), |(c, n), kk| {
+                let (c2, n2) = self.sweep_plane(kk, forward);
+                (c.max(c2), n + n2)
+            });
+        }
+        std::thread::scope(|s| {
+            let workers: Vec<_> = (0..threads)
+                .map(|t| {
+                    s.spawn(move || {
+                        (t..nz).step_by(threads).fold((0.0 as Real, 0u64), |(c, n), kk| {
+                            let (c2, n2) = self.sweep_plane(kk, forward);
+                            (c.max(c2), n + n2)
+                        })
+                    })
+                })
+                .collect();
+            workers.into_iter().fold((0.0 as Real, 0u64), |(c, n), w| {
+                let (c2, n2) = w.join().expect("sweep worker panicked");
+                (c.max(c2), n + n2)
+            })
+        })
+    }
+
+    /// Sweeps plane `kk` (in sweep order).
+    ///
+    /// Each update depends on the one just before it in the row, and that chain of square
+    /// roots, not memory, bounds a plain row loop. So blocks of [`ROWS_IN_FLIGHT`] rows are
+    /// walked as a skewed wavefront: at step `s`, row `r` of the block updates its node
+    /// `s - r`. Those nodes are independent of each other, and each still sees the
+    /// neighbour values of the lexicographic order.
+    fn sweep_plane(&self, kk: usize, forward: [bool; 3]) -> (Real, u64) {
+        let [nx, ny, nz] = self.spec.dims();
+        let h = self.spec.cell_size();
+        let (sy, sz) = (nx, nx * ny);
+        let ord = |i: usize, n: usize, f: bool| if f { i } else { n - 1 - i };
         let k = ord(kk, nz, forward[2]);
         let has_zm = k > 0;
         let has_zp = k + 1 < nz;
+        let inf = Real::INFINITY;
+        let mut change: Real = 0.0;
+        let mut updates = 0u64;
         let mut jj0 = 0;
         while jj0 < ny {
             let rows = ROWS_IN_FLIGHT.min(ny - jj0);
+            if kk > 0 {
+                let mut spins = 0u32;
+                while self.progress[kk - 1].0.load(Ordering::Acquire) < jj0 + rows {
+                    spins += 1;
+                    if spins < 64 {
+                        std::hint::spin_loop();
+                    } else {
+                        std::thread::yield_now();
+                    }
+                }
+            }
             let mut base = [0usize; ROWS_IN_FLIGHT];
             let mut has_ym = [false; ROWS_IN_FLIGHT];
             let mut has_yp = [false; ROWS_IN_FLIGHT];
@@ -126,18 +206,17 @@ fn sweep_once(
                     };
                     let i = ord(ii, nx, forward[0]);
                     let idx = base[r] + i;
-                    if !active[idx] {
+                    if !self.active[idx].load(Ordering::Relaxed) {
                         continue;
                     }
-                    active[idx] = false;
-                    let cur = u[idx];
-                    let inf = Real::INFINITY;
-                    let xm = if i > 0 { u[idx - 1] } else { inf };
-                    let xp = if i + 1 < nx { u[idx + 1] } else { inf };
-                    let ym = if has_ym[r] { u[idx - sy] } else { inf };
-                    let yp = if has_yp[r] { u[idx + sy] } else { inf };
-                    let zm = if has_zm { u[idx - sz] } else { inf };
-                    let zp = if has_zp { u[idx + sz] } else { inf };
+                    self.active[idx].store(false, Ordering::Relaxed);
+                    let cur = self.get(idx);
+                    let xm = if i > 0 { self.get(idx - 1) } else { inf };
+                    let xp = if i + 1 < nx { self.get(idx + 1) } else { inf };
+                    let ym = if has_ym[r] { self.get(idx - sy) } else { inf };
+                    let yp = if has_yp[r] { self.get(idx + sy) } else { inf };
+                    let zm = if has_zm { self.get(idx - sz) } else { inf };
+                    let zp = if has_zp { self.get(idx + sz) } else { inf };
                     let (a, b, c) = (xm.min(xp), ym.min(yp), zm.min(zp));
                     // The solution is never below the smallest neighbour, so this node cannot drop.
                     if a.min(b).min(c) >= cur {
@@ -147,9 +226,13 @@ fn sweep_once(
                     if x < cur {
                         change = change.max(cur - x);
                         updates += 1;
-                        u[idx] = x;
-                        if cur - x > unlock {
-                            let mut wake = |m: usize| active[m] = !frozen[m];
+                        self.u[idx].store(x.to_bits(), Ordering::Relaxed);
+                        if cur - x > self.unlock {
+                            let wake = |m: usize| {
+                                if !self.frozen[m] {
+                                    self.active[m].store(true, Ordering::Relaxed);
+                                }
+                            };
                             if i > 0 {
                                 wake(idx - 1);
                             }
@@ -173,9 +256,10 @@ fn sweep_once(
                 }
             }
             jj0 += rows;
+            self.progress[kk].0.store(jj0, Ordering::Release);
         }
+        (change, updates)
     }
-    (change, updates)
 }
 
 /// Upwind solution of (x-a)² + (x-b)² + (x-c)² = h² using only neighbours below x.
