@@ -1,4 +1,5 @@
 //! Thinwall's integration tests: one binary over the public APIs of every crate.
 
-mod reference;
+mod collide_penetration;
+mod collide_predictive;
 mod sdf_grid;

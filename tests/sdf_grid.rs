@@ -6,7 +6,9 @@ use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
 use sdf_grid::math::{Aabb, Point, Real, Vector, na};
 use sdf_grid::{FieldKind, GridSpec, SdfGrid, Shape, TriMesh};
 
-use crate::reference::{angle_deg, mesh_distance, segment_distance, square_distance, square_patch, torus_mesh};
+use harness::reference::{
+    angle_deg, mesh_distance, segment_distance, square_distance, square_patch, torus_mesh,
+};
 
 fn cube_spec(half: Real, n: usize) -> GridSpec {
     let h = 2.0 * half / (n - 1) as Real;
@@ -22,11 +24,22 @@ fn nodes(spec: &GridSpec) -> impl Iterator<Item = ([usize; 3], Point)> + '_ {
 
 /// Exact distances written independently of `Shape::distance`.
 fn box_reference(p: &Point, min: &Point, max: &Point) -> Real {
-    let q = Point::new(p.x.clamp(min.x, max.x), p.y.clamp(min.y, max.y), p.z.clamp(min.z, max.z));
+    let q = Point::new(
+        p.x.clamp(min.x, max.x),
+        p.y.clamp(min.y, max.y),
+        p.z.clamp(min.z, max.z),
+    );
     if q != *p {
         return (p - q).norm();
     }
-    let faces = [p.x - min.x, max.x - p.x, p.y - min.y, max.y - p.y, p.z - min.z, max.z - p.z];
+    let faces = [
+        p.x - min.x,
+        max.x - p.x,
+        p.y - min.y,
+        max.y - p.y,
+        p.z - min.z,
+        max.z - p.z,
+    ];
     -faces.iter().copied().fold(Real::INFINITY, Real::min)
 }
 
@@ -46,12 +59,27 @@ fn analytic_nodes_match_exact_distance(#[case] name: &str) {
     let (shape, reference): (Shape, Box<dyn Fn(&Point) -> Real>) = match name {
         "plane" => {
             let n = Vector::new(0.3, 1.0, -0.2).normalize();
-            (Shape::Plane { point: c, normal: n * 3.0 }, Box::new(move |p| (p - c).dot(&n)))
+            (
+                Shape::Plane {
+                    point: c,
+                    normal: n * 3.0,
+                },
+                Box::new(move |p| (p - c).dot(&n)),
+            )
         }
-        "sphere" => (Shape::Sphere { center: c, radius: 0.6 }, Box::new(move |p| (p - c).norm() - 0.6)),
+        "sphere" => (
+            Shape::Sphere {
+                center: c,
+                radius: 0.6,
+            },
+            Box::new(move |p| (p - c).norm() - 0.6),
+        ),
         "cuboid" => {
             let (a, b) = (Point::new(-0.5, -0.3, -0.4), Point::new(0.4, 0.6, 0.2));
-            (Shape::Cuboid { min: a, max: b }, Box::new(move |p| box_reference(p, &a, &b)))
+            (
+                Shape::Cuboid { min: a, max: b },
+                Box::new(move |p| box_reference(p, &a, &b)),
+            )
         }
         "oriented_box" => {
             let half = Vector::new(0.5, 0.2, 0.3);
@@ -68,7 +96,10 @@ fn analytic_nodes_match_exact_distance(#[case] name: &str) {
         }
         "capsule" => {
             let (a, b) = (Point::new(-0.4, 0.1, 0.0), Point::new(0.3, -0.2, 0.25));
-            (Shape::Capsule { a, b, radius: 0.2 }, Box::new(move |p| segment_distance(p, &a, &b) - 0.2))
+            (
+                Shape::Capsule { a, b, radius: 0.2 },
+                Box::new(move |p| segment_distance(p, &a, &b) - 0.2),
+            )
         }
         "cylinder" => {
             // Along z, so the reference is a 2D box distance in (radial, z).
@@ -94,16 +125,29 @@ fn analytic_nodes_match_exact_distance(#[case] name: &str) {
             (shape, Box::new(r))
         }
         "container" => (
-            Shape::Sphere { center: c, radius: 0.8 }.inverted(),
+            Shape::Sphere {
+                center: c,
+                radius: 0.8,
+            }
+            .inverted(),
             Box::new(move |p| 0.8 - (p - c).norm()),
         ),
         "union" => {
             let (c1, c2) = (Point::new(-0.5, 0.0, 0.0), Point::new(0.5, 0.0, 0.0));
             let shape = Shape::Union(vec![
-                Shape::Sphere { center: c1, radius: 0.3 },
-                Shape::Sphere { center: c2, radius: 0.3 },
+                Shape::Sphere {
+                    center: c1,
+                    radius: 0.3,
+                },
+                Shape::Sphere {
+                    center: c2,
+                    radius: 0.3,
+                },
             ]);
-            (shape, Box::new(move |p| ((p - c1).norm() - 0.3).min((p - c2).norm() - 0.3)))
+            (
+                shape,
+                Box::new(move |p| ((p - c1).norm() - 0.3).min((p - c2).norm() - 0.3)),
+            )
         }
         _ => unreachable!(),
     };
@@ -138,7 +182,10 @@ fn band_values_are_exact_mesh_distances() {
             let exact = mesh_distance(mesh, &p);
             if exact <= 3.0 * h {
                 let got = grid.node_value(i, j, k).abs();
-                assert!((got - exact).abs() <= 1e-9 * h, "node {i},{j},{k}: {got} vs {exact}");
+                assert!(
+                    (got - exact).abs() <= 1e-9 * h,
+                    "node {i},{j},{k}: {got} vs {exact}"
+                );
                 checked += 1;
             }
         }
@@ -170,7 +217,10 @@ fn icosphere_matches_the_true_sphere() {
             inside = inside.max(e);
         }
     }
-    assert!(band <= chordal + 1e-12, "band error {band} > chordal error {chordal}");
+    assert!(
+        band <= chordal + 1e-12,
+        "band error {band} > chordal error {chordal}"
+    );
     assert!(outside <= 0.6 * h, "outside the band: {} h", outside / h);
     assert!(inside <= 1.5 * h, "inside the band: {} h", inside / h);
 }
@@ -203,8 +253,18 @@ fn cube_mesh(half: Real) -> TriMesh {
             Point::new(s(1) + 0.013, s(2) - 0.007, s(4) + 0.004)
         })
         .collect();
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
-    let t = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
     TriMesh::new(v, t).unwrap()
 }
 
@@ -228,9 +288,17 @@ fn small_hole_keeps_signs_away_from_it() {
     let spec = cube_spec(1.0, 41);
     let h = spec.cell_size();
     let auto = mesh_to_grid(&holed, spec, &MeshSdfOptions::default()).unwrap();
-    assert_eq!(auto.1.kind, FieldKind::Unsigned, "an open mesh defaults to unsigned");
-    let (grid, report) =
-        mesh_to_grid(&holed, spec, &MeshSdfOptions::default().with_sign(SignMode::Signed)).unwrap();
+    assert_eq!(
+        auto.1.kind,
+        FieldKind::Unsigned,
+        "an open mesh defaults to unsigned"
+    );
+    let (grid, report) = mesh_to_grid(
+        &holed,
+        spec,
+        &MeshSdfOptions::default().with_sign(SignMode::Signed),
+    )
+    .unwrap();
     assert_eq!(report.kind, FieldKind::Signed);
     let hole = Point::new(0.8, 0.0, 0.0);
     for ([i, j, k], p) in nodes(&spec) {
@@ -275,9 +343,14 @@ fn band_limit_clamps_to_a_lower_bound() {
     let (full, _) = mesh_to_grid(&mesh, spec, &MeshSdfOptions::default()).unwrap();
     for cap_cells in [2.0, 5.0] {
         let cap = cap_cells * h;
-        let (lim, report) = mesh_to_grid(&mesh, spec, &MeshSdfOptions::default().with_max_distance(cap)).unwrap();
+        let (lim, report) =
+            mesh_to_grid(&mesh, spec, &MeshSdfOptions::default().with_max_distance(cap)).unwrap();
         assert!(report.clamped_nodes > 0);
-        assert_eq!(report.sweep.is_none(), cap_cells <= 3.0, "no sweep is needed inside the band");
+        assert_eq!(
+            report.sweep.is_none(),
+            cap_cells <= 3.0,
+            "no sweep is needed inside the band"
+        );
         for (a, b) in full.values().iter().zip(lim.values()) {
             assert!(b.abs() <= cap);
             assert_eq!(a.signum(), b.signum());
@@ -296,14 +369,22 @@ fn band_limit_clamps_to_a_lower_bound() {
 #[case(16.0, 2.5, 1.0)]
 #[case(32.0, 1.5, 0.5)]
 #[case(64.0, 1.0, 0.3)]
-fn normals_from_the_gradient(#[case] cells_per_radius: Real, #[case] analytic_deg: Real, #[case] central_deg: Real) {
+fn normals_from_the_gradient(
+    #[case] cells_per_radius: Real,
+    #[case] analytic_deg: Real,
+    #[case] central_deg: Real,
+) {
     let r = 0.5;
     let h = r / cells_per_radius;
     let sphere = Shape::Sphere {
         center: Point::new(0.0011, -0.0007, 0.0003),
         radius: r,
     };
-    let spec = GridSpec::covering(&Aabb::new(Point::new(-0.6, -0.6, -0.6), Point::new(0.6, 0.6, 0.6)), h).unwrap();
+    let spec = GridSpec::covering(
+        &Aabb::new(Point::new(-0.6, -0.6, -0.6), Point::new(0.6, 0.6, 0.6)),
+        h,
+    )
+    .unwrap();
     let grid = sample_shape(&sphere, spec).unwrap();
     let (worst_a, worst_c) = surface_normal_errors(&grid, r, 4000);
     assert!(worst_a <= analytic_deg, "analytic gradient: {worst_a}°");
@@ -319,7 +400,11 @@ fn surface_normal_errors(grid: &SdfGrid, r: Real, samples: usize) -> (Real, Real
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let (mut a, mut b) = (0.0f64, 0.0f64);
     for _ in 0..samples {
-        let d = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let d = Vector::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
         if d.norm() < 1e-3 {
             continue;
         }
@@ -344,7 +429,12 @@ fn generation_is_deterministic_across_thread_counts() {
     };
     let one = run(1);
     let two = run(2);
-    assert!(one.values().iter().zip(two.values()).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(
+        one.values()
+            .iter()
+            .zip(two.values())
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
 }
 
 #[test]
@@ -355,7 +445,11 @@ fn degenerate_triangles_are_skipped_and_counted() {
     tris.push([2, 3, 3]);
     let mut verts = m.vertices().to_vec();
     // Three collinear points.
-    verts.extend([Point::new(2.0, 0.0, 0.0), Point::new(2.5, 0.0, 0.0), Point::new(3.0, 0.0, 0.0)]);
+    verts.extend([
+        Point::new(2.0, 0.0, 0.0),
+        Point::new(2.5, 0.0, 0.0),
+        Point::new(3.0, 0.0, 0.0),
+    ]);
     let n = verts.len() as u32;
     tris.push([n - 3, n - 2, n - 1]);
     let mesh = TriMesh::new(verts, tris).unwrap();
@@ -368,7 +462,10 @@ fn generation_refuses_bad_requests() {
     let mesh = TriMesh::icosphere(Point::origin(), 0.5, 1).unwrap();
     let huge = GridSpec::new(Point::origin(), 0.001, [5000, 5000, 5000]).unwrap();
     let e = mesh_to_grid(&mesh, huge, &MeshSdfOptions::default()).unwrap_err();
-    assert!(e.to_string().contains("GiB") || e.to_string().contains("TiB"), "{e}");
+    assert!(
+        e.to_string().contains("GiB") || e.to_string().contains("TiB"),
+        "{e}"
+    );
     let far = GridSpec::new(Point::new(10.0, 10.0, 10.0), 0.1, [8, 8, 8]).unwrap();
     assert!(mesh_to_grid(&mesh, far, &MeshSdfOptions::default()).is_err());
     let spec = cube_spec(1.0, 9);

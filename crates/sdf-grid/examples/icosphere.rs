@@ -8,7 +8,11 @@ use sdf_grid::math::Point;
 use sdf_grid::{GridSpec, TriMesh};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let n: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(128);
+    let n: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(128);
     let mesh = TriMesh::icosphere(Point::origin(), 1.0, 5)?;
     let h = 3.0 / (n - 1) as f64;
     let spec = GridSpec::new(Point::new(-1.5, -1.5, -1.5), h, [n; 3])?;

@@ -75,7 +75,9 @@ pub fn read_grid_with_limit(r: impl Read, memory_limit: u64) -> Result<(SdfGrid,
     let mut magic = [0u8; 8];
     read_exact(&mut r, &mut magic, "magic")?;
     if &magic != MAGIC {
-        return Err(SdfError::CorruptCache("not a grid cache (bad magic bytes)".into()));
+        return Err(SdfError::CorruptCache(
+            "not a grid cache (bad magic bytes)".into(),
+        ));
     }
     let version = read_u32(&mut r, "version")?;
     if version != FORMAT_VERSION {
@@ -86,7 +88,9 @@ pub fn read_grid_with_limit(r: impl Read, memory_limit: u64) -> Result<(SdfGrid,
     }
     let header_len = read_u32(&mut r, "header length")?;
     if header_len > MAX_HEADER {
-        return Err(SdfError::CorruptCache(format!("header length {header_len} is implausible")));
+        return Err(SdfError::CorruptCache(format!(
+            "header length {header_len} is implausible"
+        )));
     }
     let mut header = vec![0u8; header_len as usize];
     read_exact(&mut r, &mut header, "header")?;
@@ -116,7 +120,9 @@ pub fn read_grid_with_limit(r: impl Read, memory_limit: u64) -> Result<(SdfGrid,
     let mut crc = [0u8; 4];
     read_exact(&mut r.inner, &mut crc, "checksum")?;
     if u32::from_le_bytes(crc) != expected {
-        return Err(SdfError::CorruptCache("checksum mismatch: the file was altered or damaged".into()));
+        return Err(SdfError::CorruptCache(
+            "checksum mismatch: the file was altered or damaged".into(),
+        ));
     }
     let grid = SdfGrid::from_values(spec, header.kind, values)
         .map_err(|e| SdfError::CorruptCache(format!("bad node values: {e}")))?;
@@ -182,7 +188,11 @@ mod tests {
             center: Point::new(0.1, 0.0, 0.0),
             radius: 0.5,
         };
-        sample_shape(&s, GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.1, [21, 21, 21]).unwrap()).unwrap()
+        sample_shape(
+            &s,
+            GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.1, [21, 21, 21]).unwrap(),
+        )
+        .unwrap()
     }
 
     fn bytes() -> Vec<u8> {
@@ -214,11 +224,17 @@ mod tests {
         let good = bytes();
         for cut in [0, 5, 12, 40, good.len() - 1] {
             let e = read_grid(&good[..cut]).unwrap_err();
-            assert!(e.to_string().contains("truncated") || e.to_string().contains("magic"), "{e}");
+            assert!(
+                e.to_string().contains("truncated") || e.to_string().contains("magic"),
+                "{e}"
+            );
         }
         let mut v2 = good.clone();
         v2[8] = 2;
-        assert!(matches!(read_grid(&v2[..]), Err(SdfError::CacheVersion { found: 2, .. })));
+        assert!(matches!(
+            read_grid(&v2[..]),
+            Err(SdfError::CacheVersion { found: 2, .. })
+        ));
     }
 
     #[test]

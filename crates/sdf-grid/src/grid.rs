@@ -42,7 +42,9 @@ impl GridSpec {
             return Err(SdfError::TooFewNodes(dims));
         }
         // Node coordinates must stay finite and distinct.
-        if dims.iter().any(|&n| !((n as Real) * cell_size).is_finite()) || dims.iter().any(|&n| n > u32::MAX as usize) {
+        if dims.iter().any(|&n| !((n as Real) * cell_size).is_finite())
+            || dims.iter().any(|&n| n > u32::MAX as usize)
+        {
             return Err(SdfError::TooLarge {
                 dims,
                 needed_bytes: u64::MAX,
@@ -65,7 +67,11 @@ impl GridSpec {
         if !bounds.is_finite() {
             return Err(SdfError::NonFinite {
                 what: "grid bounds",
-                value: format!("{:?} .. {:?}", bounds.min.coords.as_slice(), bounds.max.coords.as_slice()),
+                value: format!(
+                    "{:?} .. {:?}",
+                    bounds.min.coords.as_slice(),
+                    bounds.max.coords.as_slice()
+                ),
             });
         }
         let ext = bounds.extents();
@@ -306,11 +312,23 @@ mod tests {
     #[test]
     fn refuses_bad_specs() {
         let o = Point::origin();
-        assert!(matches!(GridSpec::new(o, 0.0, [2, 2, 2]), Err(SdfError::InvalidCellSize(_))));
-        assert!(matches!(GridSpec::new(o, f64::NAN, [2, 2, 2]), Err(SdfError::InvalidCellSize(_))));
-        assert!(matches!(GridSpec::new(o, 1.0, [1, 2, 2]), Err(SdfError::TooFewNodes(_))));
+        assert!(matches!(
+            GridSpec::new(o, 0.0, [2, 2, 2]),
+            Err(SdfError::InvalidCellSize(_))
+        ));
+        assert!(matches!(
+            GridSpec::new(o, f64::NAN, [2, 2, 2]),
+            Err(SdfError::InvalidCellSize(_))
+        ));
+        assert!(matches!(
+            GridSpec::new(o, 1.0, [1, 2, 2]),
+            Err(SdfError::TooFewNodes(_))
+        ));
         let nan = Point::new(f64::NAN, 0.0, 0.0);
-        assert!(matches!(GridSpec::new(nan, 1.0, [2, 2, 2]), Err(SdfError::NonFinite { .. })));
+        assert!(matches!(
+            GridSpec::new(nan, 1.0, [2, 2, 2]),
+            Err(SdfError::NonFinite { .. })
+        ));
     }
 
     #[test]

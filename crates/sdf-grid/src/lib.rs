@@ -33,6 +33,6 @@ pub mod shape;
 
 pub use error::{Result, SdfError};
 pub use grid::{DEFAULT_MEMORY_LIMIT, FieldKind, GridSpec, SdfGrid};
-pub use query::DistanceGradient;
 pub use mesh::{MeshReport, TriMesh};
+pub use query::DistanceGradient;
 pub use shape::Shape;

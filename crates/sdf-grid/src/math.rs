@@ -31,10 +31,16 @@ impl Aabb {
     pub fn from_points<'a>(points: impl IntoIterator<Item = &'a Point>) -> Option<Self> {
         let mut it = points.into_iter();
         let first = *it.next()?;
-        Some(it.fold(Self { min: first, max: first }, |b, p| Self {
-            min: b.min.inf(p),
-            max: b.max.sup(p),
-        }))
+        Some(it.fold(
+            Self {
+                min: first,
+                max: first,
+            },
+            |b, p| Self {
+                min: b.min.inf(p),
+                max: b.max.sup(p),
+            },
+        ))
     }
 
     /// The box grown by `margin` metres on every side.

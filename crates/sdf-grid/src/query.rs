@@ -129,7 +129,11 @@ impl SdfGrid {
         let c11 = lerp(v[6], v[7], tx);
         let c0 = lerp(c00, c10, ty);
         let c1 = lerp(c01, c11, ty);
-        let dx = lerp(lerp(v[1] - v[0], v[3] - v[2], ty), lerp(v[5] - v[4], v[7] - v[6], ty), tz);
+        let dx = lerp(
+            lerp(v[1] - v[0], v[3] - v[2], ty),
+            lerp(v[5] - v[4], v[7] - v[6], ty),
+            tz,
+        );
         let dy = lerp(c10 - c00, c11 - c01, tz);
         let dz = c1 - c0;
         let mut g = Vector::new(dx, dy, dz) * inv_h;

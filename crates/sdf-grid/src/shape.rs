@@ -91,27 +91,39 @@ impl Shape {
         match self {
             Shape::Plane { point, normal } => {
                 if !finite_p(point) || !finite_v(normal) || normal.norm() == 0.0 {
-                    return bad(format!("plane needs a finite point and a non-zero normal, got {point:?}, {normal:?}"));
+                    return bad(format!(
+                        "plane needs a finite point and a non-zero normal, got {point:?}, {normal:?}"
+                    ));
                 }
             }
             Shape::Sphere { center, radius } => {
                 if !finite_p(center) || !(radius.is_finite() && *radius > 0.0) {
-                    return bad(format!("sphere needs a finite centre and a positive radius, got radius {radius}"));
+                    return bad(format!(
+                        "sphere needs a finite centre and a positive radius, got radius {radius}"
+                    ));
                 }
             }
             Shape::Cuboid { min, max } => {
                 if !finite_p(min) || !finite_p(max) || (0..3).any(|a| max[a] <= min[a]) {
-                    return bad(format!("box needs finite corners with max > min on every axis, got {min:?}..{max:?}"));
+                    return bad(format!(
+                        "box needs finite corners with max > min on every axis, got {min:?}..{max:?}"
+                    ));
                 }
             }
-            Shape::OrientedBox { center, half_extents, .. } => {
+            Shape::OrientedBox {
+                center, half_extents, ..
+            } => {
                 if !finite_p(center) || !finite_v(half_extents) || half_extents.iter().any(|&e| e <= 0.0) {
-                    return bad(format!("oriented box needs positive half extents, got {half_extents:?}"));
+                    return bad(format!(
+                        "oriented box needs positive half extents, got {half_extents:?}"
+                    ));
                 }
             }
             Shape::Capsule { a, b, radius } | Shape::Cylinder { a, b, radius } => {
                 if !finite_p(a) || !finite_p(b) || !(radius.is_finite() && *radius > 0.0) {
-                    return bad(format!("capsule or cylinder needs finite ends and a positive radius, got {radius}"));
+                    return bad(format!(
+                        "capsule or cylinder needs finite ends and a positive radius, got {radius}"
+                    ));
                 }
                 if matches!(self, Shape::Cylinder { .. }) && (b - a).norm() == 0.0 {
                     return bad("cylinder needs distinct cap centres".into());
@@ -126,7 +138,11 @@ impl Shape {
                 if !finite_p(center) || !finite_v(axis) || axis.norm() == 0.0 {
                     return bad("torus needs a finite centre and a non-zero axis".into());
                 }
-                if !(minor_radius.is_finite() && major_radius.is_finite() && *minor_radius > 0.0 && major_radius > minor_radius) {
+                if !(minor_radius.is_finite()
+                    && major_radius.is_finite()
+                    && *minor_radius > 0.0
+                    && major_radius > minor_radius)
+                {
                     return bad(format!(
                         "torus needs 0 < minor radius < major radius, got {minor_radius} and {major_radius}"
                     ));
@@ -182,7 +198,10 @@ impl Shape {
                 (radial - major_radius).hypot(s) - minor_radius
             }
             Shape::Invert(inner) => -inner.distance(p),
-            Shape::Union(members) => members.iter().map(|m| m.distance(p)).fold(Real::INFINITY, Real::min),
+            Shape::Union(members) => members
+                .iter()
+                .map(|m| m.distance(p))
+                .fold(Real::INFINITY, Real::min),
         }
     }
 
@@ -238,7 +257,11 @@ fn rect_distance(dx: Real, dy: Real) -> Real {
 fn segment_distance(p: &Point, a: &Point, b: &Point) -> Real {
     let ab = b - a;
     let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (p - (a + ab * t)).norm()
 }
 

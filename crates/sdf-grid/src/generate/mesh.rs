@@ -104,7 +104,11 @@ const BYTES_PER_NODE: u64 = 8 + 1 + 1 + 4;
 /// feature. The fast sweeping method fills the rest; a breadth-first flood fill carries
 /// the sign from the band outwards, which is sound because a band at least one cell wide
 /// separates inside from outside.
-pub fn mesh_to_grid(mesh: &TriMesh, spec: GridSpec, opts: &MeshSdfOptions) -> Result<(SdfGrid, MeshSdfReport)> {
+pub fn mesh_to_grid(
+    mesh: &TriMesh,
+    spec: GridSpec,
+    opts: &MeshSdfOptions,
+) -> Result<(SdfGrid, MeshSdfReport)> {
     if !(opts.band_cells.is_finite() && opts.band_cells >= 1.0) {
         return Err(SdfError::InvalidShape(format!(
             "band width must be at least 1 cell, got {}",
@@ -258,7 +262,11 @@ fn exact_band(mesh: &TriMesh, spec: &GridSpec, band: Real, d2: &mut [Real], side
                         let cp = mesh.closest_on_triangle(&p, t);
                         if cp.distance_squared < d2[idx] {
                             d2[idx] = cp.distance_squared;
-                            side[idx] = if mesh.is_inside_by_pseudonormal(&p, t, &cp) { -1 } else { 1 };
+                            side[idx] = if mesh.is_inside_by_pseudonormal(&p, t, &cp) {
+                                -1
+                            } else {
+                                1
+                            };
                         }
                     }
                 }

@@ -64,7 +64,9 @@ pub fn fast_sweep(spec: &GridSpec, values: &mut [Real], frozen: &[bool], opts: &
     // Locking (Bak, McLaughlin & Renzi 2010): a node is revisited only after a neighbour
     // dropped, so later sweeps and the confirming round cost little.
     let active: Vec<AtomicBool> = frozen.iter().map(|f| AtomicBool::new(!f)).collect();
-    let progress: Vec<Progress> = (0..spec.dims()[2]).map(|_| Progress(AtomicUsize::new(0))).collect();
+    let progress: Vec<Progress> = (0..spec.dims()[2])
+        .map(|_| Progress(AtomicUsize::new(0)))
+        .collect();
     let field = Field {
         spec,
         u: &u,

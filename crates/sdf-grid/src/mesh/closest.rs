@@ -87,7 +87,11 @@ mod tests {
     #[case(Point::new(1.0, 1.0, 1.0), Point::new(0.5, 0.5, 0.0), Feature::Edge(1))]
     #[case(Point::new(-3.0, 0.5, -1.0), Point::new(0.0, 0.5, 0.0), Feature::Edge(2))]
     fn regions(#[case] p: Point, #[case] q: Point, #[case] f: Feature) {
-        let (a, b, c) = (Point::origin(), Point::new(1.0, 0.0, 0.0), Point::new(0.0, 1.0, 0.0));
+        let (a, b, c) = (
+            Point::origin(),
+            Point::new(1.0, 0.0, 0.0),
+            Point::new(0.0, 1.0, 0.0),
+        );
         let r = closest_point_on_triangle(&p, &a, &b, &c);
         assert!((r.point - q).norm() < 1e-15, "{:?}", r.point);
         assert_eq!(r.feature, f);

@@ -26,8 +26,18 @@ impl TriMesh {
         let mut triangles = Vec::new();
         for m in models {
             let base = vertices.len() as u32;
-            vertices.extend(m.mesh.positions.chunks_exact(3).map(|c| Point::new(c[0], c[1], c[2])));
-            triangles.extend(m.mesh.indices.chunks_exact(3).map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+            vertices.extend(
+                m.mesh
+                    .positions
+                    .chunks_exact(3)
+                    .map(|c| Point::new(c[0], c[1], c[2])),
+            );
+            triangles.extend(
+                m.mesh
+                    .indices
+                    .chunks_exact(3)
+                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+            );
         }
         Self::new(vertices, triangles)
     }
@@ -194,7 +204,13 @@ mod tests {
             TriMesh::read_stl(std::io::Cursor::new(b"solid x\nfacet banana\n".to_vec())),
             Err(SdfError::MalformedMesh { format: "STL", .. })
         ));
-        assert!(matches!(TriMesh::read_obj(&b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"[..]), Err(_)));
-        assert!(matches!(TriMesh::read_obj(&b"# nothing\n"[..]), Err(SdfError::EmptyMesh(_))));
+        assert!(matches!(
+            TriMesh::read_obj(&b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"[..]),
+            Err(_)
+        ));
+        assert!(matches!(
+            TriMesh::read_obj(&b"# nothing\n"[..]),
+            Err(SdfError::EmptyMesh(_))
+        ));
     }
 }

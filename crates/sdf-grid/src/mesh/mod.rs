@@ -62,7 +62,11 @@ impl TriMesh {
         if triangles.is_empty() {
             return Err(SdfError::EmptyMesh(""));
         }
-        if let Some((index, p)) = vertices.iter().enumerate().find(|(_, p)| !p.iter().all(|c| c.is_finite())) {
+        if let Some((index, p)) = vertices
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !p.iter().all(|c| c.is_finite()))
+        {
             return Err(SdfError::NonFiniteVertex {
                 index,
                 x: p.x,
@@ -87,7 +91,10 @@ impl TriMesh {
             let t = tri.map(|v| remap[v as usize]);
             let [a, b, c] = t.map(|v| vertices[v as usize]);
             let cross = (b - a).cross(&(c - a));
-            let scale = (b - a).norm_squared().max((c - a).norm_squared()).max((c - b).norm_squared());
+            let scale = (b - a)
+                .norm_squared()
+                .max((c - a).norm_squared())
+                .max((c - b).norm_squared());
             // Zero area relative to the edge lengths: no normal can be defined.
             if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || cross.norm() <= 1e-14 * scale {
                 report.degenerate_triangles += 1;
@@ -199,7 +206,10 @@ impl TriMesh {
         for (t, tri) in self.triangles.iter().enumerate() {
             for e in 0..3 {
                 let (u, v) = (tri[e], tri[(e + 1) % 3]);
-                edges.entry((u.min(v), u.max(v))).or_default().push((t as u32, e as u8, u < v));
+                edges
+                    .entry((u.min(v), u.max(v)))
+                    .or_default()
+                    .push((t as u32, e as u8, u < v));
             }
         }
         for uses in edges.values() {
@@ -315,12 +325,32 @@ pub(crate) mod tests {
 
     #[test]
     fn refuses_bad_input() {
-        let p = vec![Point::origin(), Point::new(1.0, 0.0, 0.0), Point::new(0.0, f64::NAN, 0.0)];
-        assert!(matches!(TriMesh::new(p, vec![[0, 1, 2]]), Err(SdfError::NonFiniteVertex { index: 2, .. })));
-        let p = vec![Point::origin(), Point::new(1.0, 0.0, 0.0), Point::new(0.0, 1.0, 0.0)];
-        assert!(matches!(TriMesh::new(p.clone(), vec![[0, 1, 7]]), Err(SdfError::VertexIndex { vertex: 7, .. })));
-        assert!(matches!(TriMesh::new(p.clone(), vec![]), Err(SdfError::EmptyMesh(_))));
-        assert!(matches!(TriMesh::new(p.clone(), vec![[0, 1, 1]]), Err(SdfError::EmptyMesh(_))));
+        let p = vec![
+            Point::origin(),
+            Point::new(1.0, 0.0, 0.0),
+            Point::new(0.0, f64::NAN, 0.0),
+        ];
+        assert!(matches!(
+            TriMesh::new(p, vec![[0, 1, 2]]),
+            Err(SdfError::NonFiniteVertex { index: 2, .. })
+        ));
+        let p = vec![
+            Point::origin(),
+            Point::new(1.0, 0.0, 0.0),
+            Point::new(0.0, 1.0, 0.0),
+        ];
+        assert!(matches!(
+            TriMesh::new(p.clone(), vec![[0, 1, 7]]),
+            Err(SdfError::VertexIndex { vertex: 7, .. })
+        ));
+        assert!(matches!(
+            TriMesh::new(p.clone(), vec![]),
+            Err(SdfError::EmptyMesh(_))
+        ));
+        assert!(matches!(
+            TriMesh::new(p.clone(), vec![[0, 1, 1]]),
+            Err(SdfError::EmptyMesh(_))
+        ));
         let m = TriMesh::new(p, vec![[0, 1, 2], [0, 0, 2]]).unwrap();
         assert_eq!(m.report().degenerate_triangles, 1);
         assert_eq!(m.report().boundary_edges, 3);

@@ -1,5 +1,6 @@
-//! Reference geometry written independently of the crates under test: brute-force
-//! distances and inside tests that the fast paths are checked against.
+//! Reference geometry written independently of `sdf-grid`'s fast paths: brute-force
+//! distances that the studies and tests check generated fields against, and small
+//! procedural meshes (a torus, a flat patch).
 
 use sdf_grid::TriMesh;
 use sdf_grid::math::{Point, Real, Vector};
@@ -16,11 +17,15 @@ pub fn segment_distance(p: &Point, a: &Point, b: &Point) -> Real {
 pub fn triangle_distance(p: &Point, a: &Point, b: &Point, c: &Point) -> Real {
     let n = (b - a).cross(&(c - a));
     let q = p - n * ((p - a).dot(&n) / n.norm_squared());
-    let inside = [(a, b), (b, c), (c, a)].iter().all(|(u, v)| (*v - *u).cross(&(q - *u)).dot(&n) >= 0.0);
+    let inside = [(a, b), (b, c), (c, a)]
+        .iter()
+        .all(|(u, v)| (*v - *u).cross(&(q - *u)).dot(&n) >= 0.0);
     if inside {
         return (p - q).norm();
     }
-    segment_distance(p, a, b).min(segment_distance(p, b, c)).min(segment_distance(p, c, a))
+    segment_distance(p, a, b)
+        .min(segment_distance(p, b, c))
+        .min(segment_distance(p, c, a))
 }
 
 /// Distance from `p` to the nearest triangle of `mesh`, by testing every triangle.

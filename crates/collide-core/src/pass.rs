@@ -1,0 +1,362 @@
+//! One collision pass over a particle batch: the shared driver (validation, culling,
+//! fixed-size parallel chunks, report reduction in chunk order) and the mode trait.
+
+use rayon::prelude::*;
+use sdf_grid::SdfGrid;
+use sdf_grid::math::{Point, Real, Vector};
+
+use crate::body::{Body, validate_time_step};
+use crate::error::{CollideError, Result};
+
+/// Particles per parallel work item. Fixed, so that the split never depends on the number
+/// of threads.
+pub const CHUNK_SIZE: usize = 1024;
+
+/// The particle batch of one pass, structure of arrays, world frame.
+///
+/// On entry `positions` (metres) and `velocities` (m/s) hold the state at the start of the
+/// step; on return they hold the state at its end. `hits`, when given, receives the number
+/// of contacts of each particle in this pass.
+#[derive(Debug)]
+pub struct Particles<'a> {
+    /// Positions, metres.
+    pub positions: &'a mut [Point],
+    /// Velocities, m/s.
+    pub velocities: &'a mut [Vector],
+    /// Optional per-particle contact counts (output only).
+    pub hits: Option<&'a mut [u32]>,
+}
+
+impl<'a> Particles<'a> {
+    /// A batch without per-particle hit output.
+    pub fn new(positions: &'a mut [Point], velocities: &'a mut [Vector]) -> Self {
+        Self {
+            positions,
+            velocities,
+            hits: None,
+        }
+    }
+
+    /// Also write per-particle contact counts into `hits` (same length as `positions`).
+    pub fn with_hits(mut self, hits: &'a mut [u32]) -> Self {
+        self.hits = Some(hits);
+        self
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+}
+
+/// Options every mode shares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PassOptions {
+    /// Skip particles that cannot reach the body this step: `phi(p_n) - thickness` larger
+    /// than `lipschitz() * |v| * dt`, from one distance sample. The bound uses the field's
+    /// Lipschitz constant rather than 1, so culling never changes a result. Default `true`.
+    pub cull: bool,
+}
+
+impl Default for PassOptions {
+    fn default() -> Self {
+        Self { cull: true }
+    }
+}
+
+impl PassOptions {
+    /// Turns culling on or off (off is for checking that culling changes nothing).
+    pub fn with_cull(mut self, cull: bool) -> Self {
+        self.cull = cull;
+        self
+    }
+}
+
+/// What happened to one particle that was not culled.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ParticleOutcome {
+    /// Contacts (bounces or push-outs) in this pass.
+    pub contacts: u32,
+    /// Whether the particle was moved out of the body before its path was resolved.
+    pub projected: bool,
+    /// Whether the mode's bound on bounces per step stopped the particle early.
+    pub bounce_limit_reached: bool,
+    /// `thickness - phi` at the final position when positive, metres (0 otherwise).
+    pub residual_penetration: Real,
+}
+
+/// Counts of one pass, summed over particles.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassReport {
+    /// Particles with finite state that entered the pass.
+    pub tested: usize,
+    /// Of those, particles culled by the one-sample distance test.
+    pub culled: usize,
+    /// Particles with at least one contact.
+    pub hits: usize,
+    /// Contacts in total (a particle bouncing twice counts twice).
+    pub bounces: usize,
+    /// Particles that started the step inside the body (`phi(p_n) < thickness`).
+    pub started_inside: usize,
+    /// Particles moved out of the body before their path was resolved.
+    pub projected: usize,
+    /// Particles stopped by the bound on bounces per step.
+    pub bounce_limit_reached: usize,
+    /// Particles left untouched because their position, velocity or displacement was not
+    /// finite.
+    pub skipped_non_finite: usize,
+    /// Largest `thickness - phi` over final positions, metres (0 when none is inside),
+    /// as measured by the mode on the interpolated field.
+    pub max_residual_penetration: Real,
+}
+
+impl PassReport {
+    /// Adds `other`'s counts to these.
+    pub fn merge(&mut self, other: &PassReport) {
+        self.tested += other.tested;
+        self.culled += other.culled;
+        self.hits += other.hits;
+        self.bounces += other.bounces;
+        self.started_inside += other.started_inside;
+        self.projected += other.projected;
+        self.bounce_limit_reached += other.bounce_limit_reached;
+        self.skipped_non_finite += other.skipped_non_finite;
+        self.max_residual_penetration = self.max_residual_penetration.max(other.max_residual_penetration);
+    }
+
+    #[inline]
+    fn add(&mut self, o: &ParticleOutcome) {
+        self.hits += usize::from(o.contacts > 0);
+        self.bounces += o.contacts as usize;
+        self.projected += usize::from(o.projected);
+        self.bounce_limit_reached += usize::from(o.bounce_limit_reached);
+        self.max_residual_penetration = self.max_residual_penetration.max(o.residual_penetration);
+    }
+}
+
+/// What a mode sees of the pass: the body's parameters, flattened, and the step.
+#[derive(Clone, Copy, Debug)]
+pub struct StepContext<'g> {
+    /// The body.
+    pub body: Body<'g>,
+    /// The field.
+    pub grid: &'g SdfGrid,
+    /// Time step, seconds.
+    pub dt: Real,
+    /// Collision thickness, metres.
+    pub thickness: Real,
+    /// Restitution coefficient.
+    pub restitution: Real,
+    /// Friction coefficient.
+    pub friction: Real,
+    /// Cell size, metres.
+    pub cell_size: Real,
+    /// The field's Lipschitz constant (dimensionless).
+    pub lipschitz: Real,
+}
+
+impl<'g> StepContext<'g> {
+    /// The context of a pass; checks nothing (the driver has).
+    pub fn new(body: &Body<'g>, dt: Real) -> Self {
+        let grid = body.grid();
+        Self {
+            body: *body,
+            grid,
+            dt,
+            thickness: body.thickness(),
+            restitution: body.restitution(),
+            friction: body.friction(),
+            cell_size: grid.cell_size(),
+            lipschitz: grid.lipschitz(),
+        }
+    }
+
+    /// `thickness - phi(p)` when positive, else 0 (metres).
+    #[inline]
+    pub fn penetration_at(&self, p: &Point) -> Real {
+        (self.thickness - self.grid.distance(p)).max(0.0)
+    }
+}
+
+/// A collision mode: how a particle's step is resolved against a body.
+///
+/// Implementors write [`CollisionMode::resolve_particle`]; the provided
+/// [`CollisionMode::resolve_with`] runs it over a batch. Because provided methods are
+/// compiled for each implementor, the per-particle call is static even when the mode is
+/// used as `dyn CollisionMode`.
+pub trait CollisionMode: Send + Sync {
+    /// A short name for tables and logs.
+    fn name(&self) -> &'static str;
+
+    /// Refuses a body, step or option set this mode cannot handle. Called once per pass,
+    /// after the shared checks and before any particle moves.
+    fn check(&self, body: &Body<'_>, dt: Real) -> Result<()> {
+        let _ = (body, dt);
+        Ok(())
+    }
+
+    /// Resolves one particle's step: on entry `position` is `p_n` (metres, world) with
+    /// `start_distance = phi(p_n)` already sampled, and `velocity` the step's velocity
+    /// (m/s); on return both hold the end-of-step state. State is finite on entry, and
+    /// must be finite on return.
+    ///
+    /// A particle without contact must end at exactly `p_n + velocity * ctx.dt` (the
+    /// expression the driver uses for culled particles), so that culling is invisible.
+    fn resolve_particle(
+        &self,
+        ctx: &StepContext<'_>,
+        start_distance: Real,
+        position: &mut Point,
+        velocity: &mut Vector,
+    ) -> ParticleOutcome;
+
+    /// Resolves a batch with default [`PassOptions`].
+    fn resolve(&self, body: &Body<'_>, particles: Particles<'_>, dt: Real) -> Result<PassReport> {
+        self.resolve_with(body, particles, dt, &PassOptions::default())
+    }
+
+    /// Resolves a batch: every particle moves from its start state over `dt` seconds.
+    /// Runs on the current rayon pool; the output is bitwise the same for any number of
+    /// threads.
+    fn resolve_with(
+        &self,
+        body: &Body<'_>,
+        particles: Particles<'_>,
+        dt: Real,
+        options: &PassOptions,
+    ) -> Result<PassReport> {
+        run_pass(self, body, particles, dt, options)
+    }
+}
+
+/// The shared driver behind [`CollisionMode::resolve_with`].
+pub fn run_pass<M: CollisionMode + ?Sized>(
+    mode: &M,
+    body: &Body<'_>,
+    particles: Particles<'_>,
+    dt: Real,
+    options: &PassOptions,
+) -> Result<PassReport> {
+    validate_time_step(dt)?;
+    body.validate()?;
+    mode.check(body, dt)?;
+    let Particles {
+        positions,
+        velocities,
+        hits,
+    } = particles;
+    let n = positions.len();
+    if velocities.len() != n {
+        return Err(CollideError::LengthMismatch {
+            what: "velocities",
+            expected: n,
+            actual: velocities.len(),
+        });
+    }
+    if let Some(h) = &hits
+        && h.len() != n
+    {
+        return Err(CollideError::LengthMismatch {
+            what: "hits",
+            expected: n,
+            actual: h.len(),
+        });
+    }
+    let ctx = StepContext::new(body, dt);
+    let cull = options.cull;
+    let chunks = positions
+        .par_chunks_mut(CHUNK_SIZE)
+        .zip(velocities.par_chunks_mut(CHUNK_SIZE));
+    // Reports are collected in chunk order and summed sequentially: no float sum depends on
+    // how rayon split the work.
+    let reports: Vec<PassReport> = match hits {
+        Some(h) => chunks
+            .zip(h.par_chunks_mut(CHUNK_SIZE))
+            .map(|((p, v), h)| run_chunk(mode, &ctx, cull, p, v, Some(h)))
+            .collect(),
+        None => chunks
+            .map(|(p, v)| run_chunk(mode, &ctx, cull, p, v, None))
+            .collect(),
+    };
+    let mut total = PassReport::default();
+    for r in &reports {
+        total.merge(r);
+    }
+    Ok(total)
+}
+
+fn run_chunk<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    cull: bool,
+    positions: &mut [Point],
+    velocities: &mut [Vector],
+    mut hits: Option<&mut [u32]>,
+) -> PassReport {
+    let mut report = PassReport::default();
+    let dt = ctx.dt;
+    let t = ctx.thickness;
+    // Slack on the cull bound covers rounding in the two distance evaluations.
+    let reach_factor = ctx.lipschitz * (1.0 + 1e-9);
+    let slack = 1e-12 * ctx.cell_size;
+    for i in 0..positions.len() {
+        let p = &mut positions[i];
+        let v = &mut velocities[i];
+        let step = *v * dt;
+        let contacts = if !(p.coords.iter().all(|c| c.is_finite()) && step.iter().all(|c| c.is_finite())) {
+            report.skipped_non_finite += 1;
+            0
+        } else {
+            report.tested += 1;
+            let phi = ctx.grid.distance(p);
+            if phi < t {
+                report.started_inside += 1;
+            }
+            if cull && phi - t > reach_factor * step.norm() + slack {
+                *p += *v * dt;
+                report.culled += 1;
+                0
+            } else {
+                let o = mode.resolve_particle(ctx, phi, p, v);
+                debug_assert!(
+                    p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
+                    "{} produced NaN",
+                    mode.name()
+                );
+                report.add(&o);
+                o.contacts
+            }
+        };
+        if let Some(h) = hits.as_deref_mut() {
+            h[i] = contacts;
+        }
+    }
+    report
+}
+
+/// The mode that ignores the body: every particle moves freely. A reference for tables
+/// (how many particles would have tunnelled) and for testing the driver.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoCollision;
+
+impl CollisionMode for NoCollision {
+    fn name(&self) -> &'static str {
+        "none"
+    }
+
+    fn resolve_particle(
+        &self,
+        ctx: &StepContext<'_>,
+        _: Real,
+        position: &mut Point,
+        velocity: &mut Vector,
+    ) -> ParticleOutcome {
+        *position += *velocity * ctx.dt;
+        ParticleOutcome::default()
+    }
+}

@@ -1,0 +1,193 @@
+//! The first root of a cubic on [0, 1]: the trilinear field along a straight path through
+//! one cell is a cubic in the path parameter.
+
+use collide_core::math::Real;
+
+/// `c[0] + c[1] s + c[2] s^2 + c[3] s^3`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Cubic(pub [Real; 4]);
+
+/// `a + b s`, a linear polynomial.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Linear(pub Real, pub Real);
+
+impl Cubic {
+    /// The trilinear interpolant of the 8 corner values `v` (x fastest, as stored in the
+    /// grid) along `x(s), y(s), z(s)` in cell-local coordinates.
+    #[inline]
+    pub(crate) fn trilinear(v: &[Real; 8], x: Linear, y: Linear, z: Linear) -> Self {
+        let k0 = v[0];
+        let kx = v[1] - v[0];
+        let ky = v[2] - v[0];
+        let kz = v[4] - v[0];
+        let kxy = v[3] - v[2] - v[1] + v[0];
+        let kxz = v[5] - v[4] - v[1] + v[0];
+        let kyz = v[6] - v[4] - v[2] + v[0];
+        let kxyz = v[7] - v[6] - v[5] - v[3] + v[4] + v[2] + v[1] - v[0];
+        let mul = |p: Linear, q: Linear| [p.0 * q.0, p.0 * q.1 + p.1 * q.0, p.1 * q.1];
+        let xy = mul(x, y);
+        let xz = mul(x, z);
+        let yz = mul(y, z);
+        let xyz = [
+            xy[0] * z.0,
+            xy[0] * z.1 + xy[1] * z.0,
+            xy[1] * z.1 + xy[2] * z.0,
+            xy[2] * z.1,
+        ];
+        Cubic([
+            k0 + kx * x.0 + ky * y.0 + kz * z.0 + kxy * xy[0] + kxz * xz[0] + kyz * yz[0] + kxyz * xyz[0],
+            kx * x.1 + ky * y.1 + kz * z.1 + kxy * xy[1] + kxz * xz[1] + kyz * yz[1] + kxyz * xyz[1],
+            kxy * xy[2] + kxz * xz[2] + kyz * yz[2] + kxyz * xyz[2],
+            kxyz * xyz[3],
+        ])
+    }
+
+    #[inline]
+    pub(crate) fn eval(&self, s: Real) -> Real {
+        let c = &self.0;
+        ((c[3] * s + c[2]) * s + c[1]) * s + c[0]
+    }
+
+    /// The smallest `s` in [0, 1] at which the cubic is `<= 0`, returned as the last
+    /// parameter found where it is still positive (so the point stays outside), or 0 when
+    /// it is not positive at 0. `None` when it stays positive on all of [0, 1].
+    ///
+    /// The interval is cut at the roots of the derivative into monotone pieces; the first
+    /// piece whose end is not positive brackets the root, which bisection then narrows to
+    /// rounding. No root can be stepped over: each piece is monotone.
+    pub(crate) fn first_nonpositive(&self) -> Option<Real> {
+        let mut lo = 0.0;
+        if self.eval(lo) <= 0.0 {
+            return Some(0.0);
+        }
+        let [c0, c1, c2, c3] = self.0;
+        let _ = c0;
+        let mut cuts = [1.0; 3];
+        let mut n = 0;
+        // Roots of c1 + 2 c2 s + 3 c3 s^2, in the cancellation-free form.
+        let (a, b, c) = (3.0 * c3, 2.0 * c2, c1);
+        let mut push = |r: Real| {
+            if r > 0.0 && r < 1.0 {
+                cuts[n] = r;
+                n += 1;
+            }
+        };
+        if a == 0.0 {
+            if b != 0.0 {
+                push(-c / b);
+            }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                let q = -0.5 * (b + b.signum() * disc.sqrt());
+                if q != 0.0 {
+                    push(q / a);
+                    push(c / q);
+                }
+            }
+        }
+        if n == 2 && cuts[1] < cuts[0] {
+            cuts.swap(0, 1);
+        }
+        for &hi in &cuts[..n + 1] {
+            if self.eval(hi) <= 0.0 {
+                return Some(self.bisect(lo, hi));
+            }
+            lo = hi;
+        }
+        None
+    }
+
+    /// Narrows `[lo, hi]` with `f(lo) > 0 >= f(hi)` to adjacent floats; returns `lo`.
+    fn bisect(&self, mut lo: Real, mut hi: Real) -> Real {
+        for _ in 0..64 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if self.eval(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rstest::rstest;
+
+    #[rstest]
+    #[case([0.5, -1.0, 0.0, 0.0], Some(0.5))]
+    #[case([0.5, 1.0, 0.0, 0.0], None)]
+    #[case([-0.1, 1.0, 0.0, 0.0], Some(0.0))]
+    // Dips below zero between 0.4 and 0.6 and comes back: both ends positive.
+    #[case([0.24, -1.0, 1.0, 0.0], Some(0.4))]
+    // Touches zero at its minimum 0.5 exactly: a contact.
+    #[case([0.25, -1.0, 1.0, 0.0], Some(0.5))]
+    #[case([0.2500001, -1.0, 1.0, 0.0], None)]
+    // (s - 0.2)(s - 0.5)(s - 0.9) shifted up: first root of the cubic.
+    #[case([-0.09 + 0.1, 0.73, -1.6, 1.0], None)]
+    fn first_roots(#[case] c: [Real; 4], #[case] expected: Option<Real>) {
+        let got = Cubic(c).first_nonpositive();
+        match (got, expected) {
+            (None, None) => {}
+            (Some(g), Some(e)) => assert!((g - e).abs() < 1e-7, "{g} vs {e}"),
+            _ => panic!("{got:?} vs {expected:?}"),
+        }
+    }
+
+    #[test]
+    fn finds_the_first_of_three_roots() {
+        // -(s - 0.2)(s - 0.5)(s - 0.9): positive before 0.2.
+        let c = Cubic([0.09, -0.73, 1.6, -1.0]);
+        let s = c.first_nonpositive().unwrap();
+        assert!((s - 0.2).abs() < 1e-14, "{s}");
+        assert!(c.eval(s) > 0.0);
+    }
+
+    #[test]
+    fn never_misses_a_sampled_sign_change() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..20_000 {
+            let c = Cubic([
+                rng.random_range(0.0..1.0),
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-4.0..4.0),
+            ]);
+            let first_sampled = (0..=2000).map(|i| i as Real / 2000.0).find(|&s| c.eval(s) <= 0.0);
+            match (c.first_nonpositive(), first_sampled) {
+                (Some(r), Some(s)) => assert!(r <= s + 1e-12, "{c:?}: {r} after {s}"),
+                (Some(r), None) => assert!(c.eval(r + 1e-9).min(c.eval(r)) < 1e-6, "{c:?}: {r}"),
+                (None, Some(s)) => panic!("{c:?}: missed the root near {s}"),
+                (None, None) => {}
+            }
+        }
+    }
+
+    #[test]
+    fn trilinear_matches_direct_interpolation() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..1000 {
+            let v: [Real; 8] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            let x = Linear(rng.random_range(0.0..1.0), rng.random_range(-1.0..1.0));
+            let y = Linear(rng.random_range(0.0..1.0), rng.random_range(-1.0..1.0));
+            let z = Linear(rng.random_range(0.0..1.0), rng.random_range(-1.0..1.0));
+            let c = Cubic::trilinear(&v, x, y, z);
+            let s: Real = rng.random_range(0.0..1.0);
+            let (px, py, pz) = (x.0 + x.1 * s, y.0 + y.1 * s, z.0 + z.1 * s);
+            let l = |a: Real, b: Real, t: Real| a + t * (b - a);
+            let direct = l(
+                l(l(v[0], v[1], px), l(v[2], v[3], px), py),
+                l(l(v[4], v[5], px), l(v[6], v[7], px), py),
+                pz,
+            );
+            assert!((c.eval(s) - direct).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,192 @@
+//! The exact variant: first time of impact against the interpolated field, contact normal,
+//! restitution and friction, repeated bounces within the step.
+
+use collide_core::math::{Point, Real, Vector};
+use collide_core::{BodyKind, ParticleOutcome, StepContext, contact_response, unit_or_none};
+use sdf_grid::SdfGrid;
+
+use crate::PredictiveOptions;
+use crate::normal::tricubic;
+use crate::toi::time_of_impact;
+
+/// One particle. `phi0 = phi(p_n)`.
+pub(crate) fn resolve(
+    opts: &PredictiveOptions,
+    ctx: &StepContext<'_>,
+    phi0: Real,
+    position: &mut Point,
+    velocity: &mut Vector,
+) -> ParticleOutcome {
+    let grid = ctx.grid;
+    let level = ctx.thickness;
+    let margin = opts.contact_margin * ctx.cell_size;
+    let smooth = ctx.body.kind() == BodyKind::Solid;
+    let mut out = ParticleOutcome::default();
+    let mut p = *position;
+    let mut v = *velocity;
+    if phi0 < level {
+        p = project_out(grid, p, &v, level, margin, opts.projection_iterations);
+        out.projected = true;
+    }
+    let mut remaining = ctx.dt;
+    loop {
+        let Some(tc) = time_of_impact(grid, &p, &v, remaining, level) else {
+            p += v * remaining;
+            break;
+        };
+        if out.contacts >= opts.max_bounces {
+            // Stay at the last contact point rather than resolve further.
+            out.bounce_limit_reached = true;
+            break;
+        }
+        // On a solid, move the contact onto the tricubic level set: the trilinear one lies
+        // inside a convex surface (outside a concave one) by up to h^2/(4 r).
+        let tc = if smooth {
+            polish(grid, &p, &v, tc, remaining, level, ctx.cell_size).unwrap_or(tc)
+        } else {
+            tc
+        };
+        let contact = p + v * tc;
+        let n = contact_normal(grid, smooth, &contact, &v);
+        v = contact_response(&v, &n, ctx.restitution, ctx.friction);
+        remaining = (remaining - tc).max(0.0);
+        (p, remaining) = place_outside(grid, contact, &n, &v, remaining, level, margin);
+        out.contacts += 1;
+    }
+    *position = p;
+    *velocity = v;
+    if out.contacts > 0 || out.projected {
+        out.residual_penetration = ctx.penetration_at(&p);
+    }
+    out
+}
+
+/// The surface normal at a contact, pointing to the free side.
+///
+/// On a solid the tricubic gradient is the accurate one; on a shell, whose unsigned field
+/// has a kink within the stencil, and at the grid border, the central-difference gradient.
+/// Where the chosen one does not oppose the motion (a grazing contact on a coarse field)
+/// the interpolant's own gradient, whose dot product with the velocity is the rate at
+/// which the path enters, is used instead.
+#[inline]
+pub(crate) fn contact_normal(grid: &SdfGrid, smooth: bool, c: &Point, v: &Vector) -> Vector {
+    let cubic = if smooth {
+        tricubic(grid, c).map(|(_, g)| g)
+    } else {
+        None
+    };
+    let first = unit_or_none(&cubic.unwrap_or_else(|| grid.gradient_central(c)));
+    if let Some(n) = first
+        && n.dot(v) < 0.0
+    {
+        return n;
+    }
+    let own = unit_or_none(&grid.gradient(c));
+    if let Some(n) = own
+        && n.dot(v) < 0.0
+    {
+        return n;
+    }
+    first
+        .or(own)
+        .unwrap_or_else(|| unit_or_none(&-v).unwrap_or_else(Vector::z))
+}
+
+/// Where the particle goes after a contact: the contact point moved `margin` metres along
+/// the normal, if that is at `phi >= level`. Otherwise (a polished contact on a concave
+/// surface lies just below the trilinear level set) the particle first runs on along its
+/// new velocity until it is above the level, if that takes less than half a cell and
+/// the time left, which keeps it on its reflected path; failing that it is pushed along
+/// the normal. Returns the position and the time left.
+fn place_outside(
+    grid: &SdfGrid,
+    contact: Point,
+    n: &Vector,
+    v: &Vector,
+    remaining: Real,
+    level: Real,
+    margin: Real,
+) -> (Point, Real) {
+    let q = contact + n * margin;
+    let phi = grid.distance(&q);
+    if phi >= level {
+        return (q, remaining);
+    }
+    let rate = v.dot(n);
+    if rate > 0.0 {
+        let tau = (level - phi + margin) / rate;
+        let r = q + v * tau;
+        if tau <= remaining && (v * tau).norm() <= 0.5 * grid.cell_size() && grid.distance(&r) >= level {
+            return (r, remaining - tau);
+        }
+    }
+    let mut q = q;
+    for _ in 0..4 {
+        let phi = grid.distance(&q);
+        if phi >= level {
+            break;
+        }
+        q += n * (level - phi + margin);
+    }
+    (q, remaining)
+}
+
+/// Moves a particle that starts below `level` out along the gradient, iterating because
+/// a curved field's gradient changes along the way. Where the field has no gradient (the
+/// middle of an unsigned shell) the particle goes back against its velocity.
+fn project_out(
+    grid: &SdfGrid,
+    mut q: Point,
+    v: &Vector,
+    level: Real,
+    margin: Real,
+    iterations: u32,
+) -> Point {
+    for _ in 0..iterations {
+        let phi = grid.distance(&q);
+        if phi >= level {
+            break;
+        }
+        let n = unit_or_none(&grid.gradient_central(&q))
+            .or_else(|| unit_or_none(&grid.gradient(&q)))
+            .or_else(|| unit_or_none(&-v))
+            .unwrap_or_else(Vector::z);
+        q += n * (level - phi + margin);
+    }
+    q
+}
+
+/// Newton steps along the path from the trilinear contact time `tc` to the tricubic level
+/// set `phi = level`. `None` (keep `tc`) where the stencil leaves the grid, the path does
+/// not enter the tricubic field there, the steps do not settle, or they go more than half
+/// a cell along the path or out of `[0, max_time]`: the correction is for smooth surfaces
+/// only.
+fn polish(
+    grid: &SdfGrid,
+    p: &Point,
+    v: &Vector,
+    tc: Real,
+    max_time: Real,
+    level: Real,
+    h: Real,
+) -> Option<Real> {
+    let speed = v.norm();
+    let mut s = tc;
+    for _ in 0..4 {
+        let (f, g) = tricubic(grid, &(p + v * s))?;
+        let rate = g.dot(v);
+        // A NaN rate fails this test too.
+        if rate.is_nan() || rate >= 0.0 {
+            return None;
+        }
+        let ds = -(f - level) / rate;
+        s += ds;
+        if !((s - tc).abs() * speed <= 0.5 * h && (0.0..=max_time).contains(&s)) {
+            return None;
+        }
+        if (ds * speed).abs() <= 1e-12 * h {
+            return Some(s);
+        }
+    }
+    None
+}

@@ -1,0 +1,298 @@
+//! Time of impact of a straight path against a level set of the interpolated field, by
+//! exact per-cell roots along a grid traversal.
+
+use collide_core::math::{Point, Real, Vector};
+use sdf_grid::SdfGrid;
+
+use crate::cubic::{Cubic, Linear};
+
+/// The first time `t` in `[0, max_time]` (seconds) at which
+/// `grid.distance(start + velocity * t) <= level`, or `None` if there is none.
+///
+/// The path is walked cell by cell (including the parts outside the grid, where the field
+/// is the value at the clamped point); in each cell the trilinear field along the path is
+/// a cubic whose first root is found exactly, and cells whose 8 corners all lie above
+/// `level` are skipped without solving. So the answer never steps over a root, however
+/// long the step and however thin the level set. The returned time is the last one found
+/// where the field is still above `level` (up to rounding), so the point it gives is on
+/// the free side; it is 0 when the start itself is not above `level`.
+///
+/// `start` is in metres (world), `velocity` in m/s, `level` in metres.
+pub fn time_of_impact(
+    grid: &SdfGrid,
+    start: &Point,
+    velocity: &Vector,
+    max_time: Real,
+    level: Real,
+) -> Option<Real> {
+    let spec = grid.spec();
+    let inv_h = 1.0 / spec.cell_size();
+    let o = spec.origin();
+    let dims = spec.dims();
+    let line = Line {
+        a: [
+            (start.x - o.x) * inv_h,
+            (start.y - o.y) * inv_h,
+            (start.z - o.z) * inv_h,
+        ],
+        b: [velocity.x * inv_h, velocity.y * inv_h, velocity.z * inv_h],
+        top: [
+            (dims[0] - 1) as Real,
+            (dims[1] - 1) as Real,
+            (dims[2] - 1) as Real,
+        ],
+    };
+    // Times at which the path enters or leaves the node box along some axis: between two
+    // of them each coordinate is either moving or clamped.
+    let mut cuts = [0.0; 8];
+    let mut n = 1;
+    for ax in 0..3 {
+        if line.b[ax] != 0.0 {
+            for edge in [0.0, line.top[ax]] {
+                let t = (edge - line.a[ax]) / line.b[ax];
+                if t > 0.0 && t < max_time {
+                    cuts[n] = t;
+                    n += 1;
+                }
+            }
+        }
+    }
+    cuts[n] = max_time;
+    n += 1;
+    cuts[..n].sort_unstable_by(Real::total_cmp);
+    for w in 0..n - 1 {
+        let (ta, tb) = (cuts[w], cuts[w + 1]);
+        if tb > ta
+            && let Some(t) = march(grid, &line, ta, tb, level)
+        {
+            return Some(t);
+        }
+    }
+    // A zero-length step: only the start point matters.
+    if max_time <= 0.0 && grid.distance(start) <= level {
+        return Some(0.0);
+    }
+    None
+}
+
+/// The path in grid index coordinates: `u(t) = a + b t`, nodes at `0..=top`.
+struct Line {
+    a: [Real; 3],
+    b: [Real; 3],
+    top: [Real; 3],
+}
+
+/// Walks the cells the path crosses over `[ta, tb]`, a span on which each coordinate
+/// either moves or stays clamped to a face of the node box.
+fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option<Real> {
+    let dims = grid.spec().dims();
+    let values = grid.values();
+    let strides = [1, dims[0], dims[0] * dims[1]];
+    let tm = 0.5 * (ta + tb);
+    // Per axis: a clamped (constant) coordinate, or None while it moves.
+    let mut fixed: [Option<Real>; 3] = [None; 3];
+    let mut cell = [0usize; 3];
+    let mut next = [Real::INFINITY; 3];
+    for ax in 0..3 {
+        let um = line.a[ax] + line.b[ax] * tm;
+        if line.b[ax] == 0.0 || um < 0.0 || um > line.top[ax] {
+            fixed[ax] = Some(um.clamp(0.0, line.top[ax]));
+        }
+        let u0 = fixed[ax]
+            .unwrap_or(line.a[ax] + line.b[ax] * ta)
+            .clamp(0.0, line.top[ax]);
+        cell[ax] = (u0 as usize).min(dims[ax] - 2);
+        if fixed[ax].is_none() {
+            next[ax] = crossing(line, ax, cell[ax]);
+        }
+    }
+    let pos = |ax: usize, t: Real| fixed[ax].unwrap_or(line.a[ax] + line.b[ax] * t);
+    let mut t0 = ta;
+    loop {
+        let mut k = 0;
+        for ax in 1..3 {
+            if next[ax] < next[k] {
+                k = ax;
+            }
+        }
+        let t1 = next[k].min(tb);
+        if t1 > t0 {
+            let base = cell[0] * strides[0] + cell[1] * strides[1] + cell[2] * strides[2];
+            let v = corners(values, base, strides);
+            // The interpolant is a convex combination of the corners: no root if all are above.
+            if v.iter().copied().fold(Real::INFINITY, Real::min) <= level {
+                let local = |ax: usize| {
+                    let c = cell[ax] as Real;
+                    let (x0, x1) = (pos(ax, t0) - c, pos(ax, t1) - c);
+                    Linear(x0, x1 - x0)
+                };
+                let mut cubic = Cubic::trilinear(&v, local(0), local(1), local(2));
+                cubic.0[0] -= level;
+                if let Some(s) = cubic.first_nonpositive() {
+                    return Some(t0 + s * (t1 - t0));
+                }
+            }
+        }
+        if next[k] >= tb {
+            return None;
+        }
+        // Step into the neighbour along axis k. Rounding may put the last crossing just
+        // before tb; then the cell stays and the walk finishes in it, leaving no gap.
+        let up = line.b[k] > 0.0;
+        if up && cell[k] + 2 < dims[k] {
+            cell[k] += 1;
+            next[k] = crossing(line, k, cell[k]);
+        } else if !up && cell[k] > 0 {
+            cell[k] -= 1;
+            next[k] = crossing(line, k, cell[k]);
+        } else {
+            next[k] = Real::INFINITY;
+        }
+        t0 = t1.max(t0);
+    }
+}
+
+/// When the moving coordinate `ax` leaves cell `i`.
+#[inline]
+fn crossing(line: &Line, ax: usize, i: usize) -> Real {
+    let b = line.b[ax];
+    let face = if b > 0.0 { i as Real + 1.0 } else { i as Real };
+    (face - line.a[ax]) / b
+}
+
+#[inline]
+fn corners(v: &[Real], base: usize, s: [usize; 3]) -> [Real; 8] {
+    let (sx, sy, sz) = (s[0], s[1], s[2]);
+    [
+        v[base],
+        v[base + sx],
+        v[base + sy],
+        v[base + sy + sx],
+        v[base + sz],
+        v[base + sz + sx],
+        v[base + sz + sy],
+        v[base + sz + sy + sx],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use collide_core::math::Aabb;
+    use rand::{Rng, SeedableRng};
+    use rstest::rstest;
+    use sdf_grid::{FieldKind, GridSpec, Shape, generate::sample_shape};
+
+    fn sphere() -> SdfGrid {
+        let s = Shape::Sphere {
+            center: Point::new(0.03, -0.01, 0.02),
+            radius: 0.5,
+        };
+        sample_shape(
+            &s,
+            GridSpec::new(Point::new(-1.0, -1.0, -1.0), 2.0 / 40.0, [41, 41, 41]).unwrap(),
+        )
+        .unwrap()
+    }
+
+    /// Brute force: sample the path densely and find the first sample at or below level.
+    fn sampled(grid: &SdfGrid, p: &Point, v: &Vector, tmax: Real, level: Real) -> Option<Real> {
+        let n = 20_000;
+        (0..=n)
+            .map(|i| tmax * i as Real / n as Real)
+            .find(|t| grid.distance(&(p + v * *t)) <= level)
+    }
+
+    #[test]
+    fn agrees_with_dense_sampling() {
+        let grid = sphere();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        for _ in 0..400 {
+            let p = Point::new(
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-1.5..1.5),
+            );
+            let v = Vector::new(
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+            );
+            let level = rng.random_range(0.0..0.2);
+            let got = time_of_impact(&grid, &p, &v, 1.0, level);
+            let want = sampled(&grid, &p, &v, 1.0, level);
+            match (got, want) {
+                (None, None) => {}
+                (Some(g), Some(w)) => assert!(g <= w + 1e-12 && g >= w - 1e-4 - 1e-12, "{g} vs {w}"),
+                (Some(g), None) => {
+                    // A dip between samples: the point found must be on the level set.
+                    assert!((grid.distance(&(p + v * g)) - level).abs() < 1e-6, "{g}");
+                }
+                (None, Some(w)) => panic!("missed a root at {w} from {p:?} along {v:?}"),
+            }
+            if let Some(g) = got
+                && g > 0.0
+            {
+                assert!(grid.distance(&(p + v * g)) >= level - 1e-12);
+            }
+        }
+    }
+
+    #[rstest]
+    #[case(1.0)]
+    #[case(10.0)]
+    #[case(100.0)]
+    #[case(1000.0)]
+    fn thin_shell_is_never_stepped_over(#[case] cells: Real) {
+        // Unsigned field of the plane x = 0.013 (between nodes); level just above the blur.
+        let h = 0.02;
+        let spec = GridSpec::new(Point::new(-0.5, -0.5, -0.5), h, [51, 51, 51]).unwrap();
+        let [nx, ny, nz] = spec.dims();
+        let mut values = Vec::with_capacity(nx * ny * nz);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    values.push((spec.node_position(i, j, k).x - 0.013).abs());
+                }
+            }
+        }
+        let grid = SdfGrid::from_values(spec, FieldKind::Unsigned, values).unwrap();
+        let level = 0.87 * h;
+        let dir = Vector::new(1.0, 0.3, 0.2).normalize();
+        let target = Point::new(0.013 - level, 0.1, -0.05);
+        // The level set is met half way along a step of `cells` cells.
+        let start = target - dir * (0.5 * cells * h);
+        let speed = cells * h;
+        let t = time_of_impact(&grid, &start, &(dir * speed), 1.0, level).unwrap();
+        let hit = start + dir * speed * t;
+        assert!((t - 0.5).abs() < 1e-9, "{t}");
+        assert!((hit.x - target.x).abs() < 1e-12, "{hit:?}");
+    }
+
+    #[test]
+    fn paths_outside_the_grid_see_the_clamped_field() {
+        // A floor y = 0 in a small box; a path that starts outside the box in x and z.
+        let floor = Shape::Plane {
+            point: Point::origin(),
+            normal: Vector::y(),
+        };
+        let spec = GridSpec::covering(
+            &Aabb::new(Point::new(-0.2, -0.2, -0.2), Point::new(0.2, 0.2, 0.2)),
+            0.05,
+        )
+        .unwrap();
+        let grid = sample_shape(&floor, spec).unwrap();
+        let start = Point::new(-3.0, 1.0, 2.0);
+        let v = Vector::new(2.0, -1.0, -1.0);
+        let t = time_of_impact(&grid, &start, &v, 2.0, 0.0).unwrap();
+        assert!((t - 1.0).abs() < 1e-12, "{t}");
+        assert!(time_of_impact(&grid, &start, &v, 0.9, 0.0).is_none());
+        // Starting inside: time 0.
+        assert_eq!(
+            time_of_impact(&grid, &Point::new(0.0, -0.1, 0.0), &v, 1.0, 0.0),
+            Some(0.0)
+        );
+        // Standing still above the floor.
+        assert!(time_of_impact(&grid, &Point::new(0.0, 0.1, 0.0), &Vector::zeros(), 1.0, 0.0).is_none());
+    }
+}

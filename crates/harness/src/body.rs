@@ -1,0 +1,526 @@
+//! The body description shared by `thinwall collide` and the scene files: a shape or a
+//! mesh file, solid or shell, and the collision parameters, read from JSON with every
+//! fault reported at its line and column.
+
+use std::path::{Path, PathBuf};
+
+use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
+use sdf_grid::math::{Aabb, Point, Real, Vector};
+use sdf_grid::{FieldKind, GridSpec, SdfGrid, Shape};
+
+use crate::error::{HarnessError, Result};
+
+/// A finite number of metres, zero or more.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "f64")]
+pub struct NonNegative(pub Real);
+
+impl TryFrom<f64> for NonNegative {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!("expected a finite number >= 0, got {v}"))
+        }
+    }
+}
+
+/// A finite number of metres, above zero.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "f64")]
+pub struct Positive(pub Real);
+
+impl TryFrom<f64> for Positive {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if v.is_finite() && v > 0.0 {
+            Ok(Self(v))
+        } else {
+            Err(format!("expected a finite number > 0, got {v}"))
+        }
+    }
+}
+
+/// A number in [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "f64")]
+pub struct UnitInterval(pub Real);
+
+impl TryFrom<f64> for UnitInterval {
+    type Error = String;
+    fn try_from(v: f64) -> Result<Self, String> {
+        if (0.0..=1.0).contains(&v) {
+            Ok(Self(v))
+        } else {
+            Err(format!("expected a number in [0, 1], got {v}"))
+        }
+    }
+}
+
+/// Three finite coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "[f64; 3]")]
+pub struct Vec3(pub [Real; 3]);
+
+impl TryFrom<[f64; 3]> for Vec3 {
+    type Error = String;
+    fn try_from(v: [f64; 3]) -> Result<Self, String> {
+        if v.iter().all(|c| c.is_finite()) {
+            Ok(Self(v))
+        } else {
+            Err(format!("expected three finite numbers, got {v:?}"))
+        }
+    }
+}
+
+impl Vec3 {
+    fn point(&self) -> Point {
+        Point::from(self.0)
+    }
+    fn vector(&self) -> Vector {
+        Vector::from(self.0)
+    }
+}
+
+/// An axis-aligned box, metres.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxDesc {
+    /// Lowest corner.
+    pub min: Vec3,
+    /// Highest corner.
+    pub max: Vec3,
+}
+
+/// Which geometry a [`ShapeDesc`] describes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    /// A half-space behind a plane (`point`, outward `normal`).
+    Plane,
+    /// A ball (`center`, `radius`).
+    Sphere,
+    /// An axis-aligned box (`min`, `max`).
+    Box,
+    /// A capsule around the segment `a`-`b` (`radius`).
+    Capsule,
+    /// A capped cylinder from `a` to `b` (`radius`).
+    Cylinder,
+    /// A torus (`center`, `axis`, `major_radius`, `minor_radius`).
+    Torus,
+    /// A triangle mesh file, OBJ or STL (`path`, relative to the JSON file).
+    Mesh,
+}
+
+/// The geometry of a body: a `kind` and that kind's fields, all in metres. A flat record
+/// rather than a tagged enum so that a fault inside it is reported at its own line.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeDesc {
+    /// Which geometry.
+    pub kind: ShapeKind,
+    /// Plane: a point on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<Vec3>,
+    /// Plane: outward normal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<Vec3>,
+    /// Sphere, torus: centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec3>,
+    /// Sphere, capsule, cylinder: radius.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<Positive>,
+    /// Box: lowest corner.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<Vec3>,
+    /// Box: highest corner.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<Vec3>,
+    /// Capsule, cylinder: one end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a: Option<Vec3>,
+    /// Capsule, cylinder: the other end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<Vec3>,
+    /// Torus: axis of symmetry.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<Vec3>,
+    /// Torus: ring radius.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub major_radius: Option<Positive>,
+    /// Torus: tube radius.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub minor_radius: Option<Positive>,
+    /// Mesh: the file, relative to the JSON file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+}
+
+impl ShapeDesc {
+    /// Names of the fields that are set.
+    fn present(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        let mut add = |name, set: bool| {
+            if set {
+                v.push(name)
+            }
+        };
+        add("point", self.point.is_some());
+        add("normal", self.normal.is_some());
+        add("center", self.center.is_some());
+        add("radius", self.radius.is_some());
+        add("min", self.min.is_some());
+        add("max", self.max.is_some());
+        add("a", self.a.is_some());
+        add("b", self.b.is_some());
+        add("axis", self.axis.is_some());
+        add("major_radius", self.major_radius.is_some());
+        add("minor_radius", self.minor_radius.is_some());
+        add("path", self.path.is_some());
+        v
+    }
+
+    /// The fields a kind takes.
+    fn fields(kind: ShapeKind) -> &'static [&'static str] {
+        match kind {
+            ShapeKind::Plane => &["point", "normal"],
+            ShapeKind::Sphere => &["center", "radius"],
+            ShapeKind::Box => &["min", "max"],
+            ShapeKind::Capsule | ShapeKind::Cylinder => &["a", "b", "radius"],
+            ShapeKind::Torus => &["center", "axis", "major_radius", "minor_radius"],
+            ShapeKind::Mesh => &["path"],
+        }
+    }
+
+    /// Checks that exactly the kind's fields are set; the message names the field.
+    fn check(&self) -> std::result::Result<(), (String, String)> {
+        let wanted = Self::fields(self.kind);
+        let present = self.present();
+        if let Some(extra) = present.iter().find(|f| !wanted.contains(f)) {
+            return Err((
+                format!("shape.{extra}"),
+                format!("not a field of a {:?} shape", self.kind),
+            ));
+        }
+        if let Some(missing) = wanted.iter().find(|f| !present.contains(f)) {
+            return Err((
+                format!("shape.{missing}"),
+                format!("required for a {:?} shape", self.kind),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn default_restitution() -> UnitInterval {
+    UnitInterval(1.0)
+}
+
+fn default_cell_size() -> Positive {
+    Positive(0.02)
+}
+
+/// A body as written in `BODY.json`. Defaults match the paper: elastic and frictionless.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyDesc {
+    /// The geometry.
+    pub shape: ShapeDesc,
+    /// Solid outside the shape (a container).
+    #[serde(default)]
+    pub invert: bool,
+    /// A zero-thickness surface with fluid on both sides, never crossed (unsigned field).
+    #[serde(default)]
+    pub shell: bool,
+    /// Contact at this distance from the surface, metres.
+    #[serde(default = "NonNegative::zero")]
+    pub thickness: NonNegative,
+    /// Grid cell size, metres.
+    #[serde(default = "default_cell_size")]
+    pub cell_size: Positive,
+    /// Grid bounds; by default the shape's bounds plus a margin.
+    #[serde(default)]
+    pub domain: Option<BoxDesc>,
+    /// Restitution in [0, 1] (1: elastic).
+    #[serde(default = "default_restitution")]
+    pub restitution: UnitInterval,
+    /// Coulomb friction coefficient.
+    #[serde(default = "NonNegative::zero")]
+    pub friction: NonNegative,
+    /// Band-limited generation: distances beyond this are clamped (metres).
+    #[serde(default)]
+    pub max_distance: Option<Positive>,
+}
+
+impl NonNegative {
+    fn zero() -> Self {
+        Self(0.0)
+    }
+}
+
+/// A body with its grid built.
+#[derive(Clone, Debug)]
+pub struct LoadedBody {
+    /// The description it came from.
+    pub desc: BodyDesc,
+    /// The distance field.
+    pub grid: SdfGrid,
+}
+
+/// Margin added around a shape's bounds when no domain is given: room for the contact
+/// offset and a few cells of field beyond it.
+fn default_margin(desc: &BodyDesc) -> Real {
+    desc.thickness.0 + 8.0 * desc.cell_size.0
+}
+
+/// Parses a body description; `source` names it in errors.
+pub fn parse_body(text: &str, source: &Path) -> Result<BodyDesc> {
+    let desc: BodyDesc = parse_json(text, source)?;
+    desc.shape
+        .check()
+        .map_err(|(field, message)| HarnessError::Invalid {
+            context: format!("{}: field `{field}`", source.display()),
+            message,
+        })?;
+    Ok(desc)
+}
+
+/// Deserializes JSON, reporting a fault with the file, line, column and field path.
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source: &Path) -> Result<T> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let value: T = serde_path_to_error::deserialize(de).map_err(|e| json_error(source, e))?;
+    Ok(value)
+}
+
+fn json_error(path: &Path, e: serde_path_to_error::Error<serde_json::Error>) -> HarnessError {
+    let field = e.path().to_string();
+    let inner = e.into_inner();
+    let message = inner.to_string();
+    let message = message.split(" at line ").next().unwrap_or_default();
+    HarnessError::Json {
+        path: path.to_path_buf(),
+        line: inner.line(),
+        column: inner.column(),
+        message: if field == "." {
+            message.to_string()
+        } else {
+            format!("field `{field}`: {message}")
+        },
+    }
+}
+
+/// Reads `path` and builds its grid (meshes are found relative to the file).
+pub fn load_body(path: &Path) -> Result<LoadedBody> {
+    let text = std::fs::read_to_string(path).map_err(|source| HarnessError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let desc = parse_body(&text, path)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    build_body(desc, base, path)
+}
+
+/// Builds the grid of a parsed description; `base` resolves mesh paths and `source` names
+/// the description in errors.
+pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBody> {
+    let invalid = |field: &str, message: String| HarnessError::Invalid {
+        context: format!("{}: field `{field}`", source.display()),
+        message,
+    };
+    let h = desc.cell_size.0;
+    let margin = default_margin(&desc);
+    let domain = |bounds: Option<Aabb>| -> Result<Aabb> {
+        match (&desc.domain, bounds) {
+            (Some(d), _) => {
+                let b = Aabb::new(d.min.point(), d.max.point());
+                if (0..3).any(|a| b.max[a] - b.min[a] < h) {
+                    return Err(invalid(
+                        "domain",
+                        "must be at least one cell wide on every axis".into(),
+                    ));
+                }
+                Ok(b)
+            }
+            (None, Some(b)) => Ok(b.expanded(margin)),
+            (None, None) => Err(invalid(
+                "domain",
+                "an unbounded shape (a plane) needs a domain".into(),
+            )),
+        }
+    };
+    let grid = match desc.shape.kind {
+        ShapeKind::Mesh => {
+            let full = base.join(desc.shape.path.as_ref().expect("checked by ShapeDesc::check"));
+            let mesh = crate::io::load_mesh(&full)?;
+            let spec = GridSpec::covering(&domain(Some(mesh.bounds()))?, h)?;
+            let sign = if desc.shell {
+                SignMode::Unsigned
+            } else if mesh.report().is_closed() {
+                SignMode::Signed
+            } else {
+                return Err(invalid(
+                    "shell",
+                    format!(
+                        "mesh {} is open ({} boundary edges) and cannot bound a solid; set \"shell\": true",
+                        full.display(),
+                        mesh.report().boundary_edges
+                    ),
+                ));
+            };
+            let mut opts = MeshSdfOptions::default().with_sign(sign);
+            opts.max_distance = desc.max_distance.map(|d| d.0);
+            let (grid, _) = mesh_to_grid(&mesh, spec, &opts).map_err(|source| HarnessError::Sdf {
+                path: full.clone(),
+                source,
+            })?;
+            if desc.invert {
+                if desc.shell {
+                    return Err(invalid("invert", "a shell has no inside to invert".into()));
+                }
+                let spec = *grid.spec();
+                let values = grid.into_values().into_iter().map(|v| -v).collect();
+                SdfGrid::from_values(spec, FieldKind::Signed, values)?
+            } else {
+                grid
+            }
+        }
+        _ => {
+            let shape = analytic(&desc.shape).map_err(|e| invalid("shape", e.to_string()))?;
+            let shape = if desc.invert { shape.inverted() } else { shape };
+            if desc.invert && desc.shell {
+                return Err(invalid("invert", "a shell has no inside to invert".into()));
+            }
+            let inner_bounds = match &shape {
+                Shape::Invert(inner) => inner.bounds(),
+                s => s.bounds(),
+            };
+            let spec = GridSpec::covering(&domain(inner_bounds)?, h)?;
+            let grid = sample_shape(&shape, spec)?;
+            if desc.shell {
+                let values = grid.into_values().into_iter().map(Real::abs).collect();
+                SdfGrid::from_values(spec, FieldKind::Unsigned, values)?
+            } else {
+                grid
+            }
+        }
+    };
+    Ok(LoadedBody { desc, grid })
+}
+
+/// The analytic shape of a checked description (every field its kind needs is set).
+fn analytic(desc: &ShapeDesc) -> sdf_grid::Result<Shape> {
+    let p = |v: Option<Vec3>| v.expect("checked by ShapeDesc::check").point();
+    let v = |v: Option<Vec3>| v.expect("checked by ShapeDesc::check").vector();
+    let r = |v: Option<Positive>| v.expect("checked by ShapeDesc::check").0;
+    let s = match desc.kind {
+        ShapeKind::Plane => Shape::Plane {
+            point: p(desc.point),
+            normal: v(desc.normal),
+        },
+        ShapeKind::Sphere => Shape::Sphere {
+            center: p(desc.center),
+            radius: r(desc.radius),
+        },
+        ShapeKind::Box => Shape::Cuboid {
+            min: p(desc.min),
+            max: p(desc.max),
+        },
+        ShapeKind::Capsule => Shape::Capsule {
+            a: p(desc.a),
+            b: p(desc.b),
+            radius: r(desc.radius),
+        },
+        ShapeKind::Cylinder => Shape::Cylinder {
+            a: p(desc.a),
+            b: p(desc.b),
+            radius: r(desc.radius),
+        },
+        ShapeKind::Torus => Shape::Torus {
+            center: p(desc.center),
+            axis: v(desc.axis),
+            major_radius: r(desc.major_radius),
+            minor_radius: r(desc.minor_radius),
+        },
+        ShapeKind::Mesh => unreachable!("meshes are built from their file"),
+    };
+    s.validate()?;
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<BodyDesc> {
+        parse_body(s, Path::new("BODY.json"))
+    }
+
+    #[test]
+    fn defaults_match_the_paper() {
+        let b = parse(r#"{"shape": {"kind": "sphere", "center": [0, 0, 0], "radius": 0.5}}"#).unwrap();
+        assert_eq!(b.restitution.0, 1.0);
+        assert_eq!(b.friction.0, 0.0);
+        assert_eq!(b.thickness.0, 0.0);
+        assert!(!b.invert && !b.shell);
+        let loaded = build_body(b, Path::new("."), Path::new("BODY.json")).unwrap();
+        assert!(loaded.grid.spec().bounds().min.x <= -0.5 - 8.0 * 0.02 + 1e-12);
+    }
+
+    #[test]
+    fn faults_name_line_and_field() {
+        let e = parse("{\n  \"shape\": {\"kind\": \"sphere\", \"center\": [0, 0, 0], \"radius\": -1}\n}")
+            .unwrap_err();
+        let m = e.to_string();
+        assert!(m.starts_with("BODY.json:2:"), "{m}");
+        assert!(m.contains("shape.radius") && m.contains("> 0"), "{m}");
+        let e = parse(r#"{"shape": {"kind": "sphere", "center": [0, 0, 0]}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shape.radius") && e.contains("required"), "{e}");
+        let e = parse(r#"{"shape": {"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1], "radius": 1}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shape.radius") && e.contains("not a field"), "{e}");
+        let e = parse(
+            "{\"shape\": {\"kind\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1},\n \"thickness\": -2}",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("BODY.json:2:") && e.contains("`thickness`"), "{e}");
+        let e = parse(r#"{"shape": {"kind": "cone"}}"#).unwrap_err().to_string();
+        assert!(e.contains("cone"), "{e}");
+        let e = parse(r#"{"shape": {"kind": "sphere", "center": [0,0,0], "radius": 1}, "colour": 1}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("colour"), "{e}");
+        let e = parse(r#"{"shape": {"kind": "sphere", "center": [0,0,0], "radius": 1}, "restitution": 2}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[0, 1]"), "{e}");
+        let plane = parse(r#"{"shape": {"kind": "plane", "point": [0,0,0], "normal": [0,1,0]}}"#).unwrap();
+        let e = build_body(plane, Path::new("."), Path::new("BODY.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("domain"), "{e}");
+    }
+
+    #[test]
+    fn shells_are_unsigned_and_containers_inverted() {
+        let shell = parse(
+            r#"{"shape": {"kind": "plane", "point": [0,4,0], "normal": [0,1,0]}, "shell": true, "thickness": 0.05,
+                "cell_size": 0.1, "domain": {"min": [-5, 3, -1], "max": [5, 5, 1]}}"#,
+        )
+        .unwrap();
+        let g = build_body(shell, Path::new("."), Path::new("b.json"))
+            .unwrap()
+            .grid;
+        assert_eq!(g.kind(), FieldKind::Unsigned);
+        assert!((g.distance(&Point::new(0.0, 3.5, 0.0)) - 0.5).abs() < 1e-12);
+        let cup = parse(r#"{"shape": {"kind": "sphere", "center": [0,0,0], "radius": 1}, "invert": true}"#)
+            .unwrap();
+        let g = build_body(cup, Path::new("."), Path::new("b.json")).unwrap().grid;
+        assert!((g.distance(&Point::origin()) - 1.0).abs() < 1e-12);
+    }
+}

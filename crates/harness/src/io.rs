@@ -1,0 +1,164 @@
+//! File access for the layers below: meshes and grid caches by path, and atomic writes.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use sdf_grid::{SdfGrid, TriMesh, cache};
+
+use crate::error::{HarnessError, Result};
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> HarnessError + '_ {
+    move |source| HarnessError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> HarnessError + '_ {
+    move |source| HarnessError::Sdf {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Loads an OBJ or STL mesh (by extension, case-insensitive).
+pub fn load_mesh(path: &Path) -> Result<TriMesh> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let file = File::open(path).map_err(io_err(path))?;
+    let reader = BufReader::new(file);
+    match ext.as_deref() {
+        Some("obj") => TriMesh::read_obj(reader).map_err(sdf_err(path)),
+        Some("stl") => TriMesh::read_stl(reader).map_err(sdf_err(path)),
+        _ => Err(HarnessError::UnknownMeshFormat(path.to_path_buf())),
+    }
+}
+
+/// Loads a grid cache written by [`save_grid`], with its metadata.
+pub fn load_grid(path: &Path) -> Result<(SdfGrid, serde_json::Value)> {
+    let file = File::open(path).map_err(io_err(path))?;
+    cache::read_grid(BufReader::new(file)).map_err(sdf_err(path))
+}
+
+/// Saves a grid cache atomically.
+pub fn save_grid(path: &Path, grid: &SdfGrid, metadata: &serde_json::Value) -> Result<()> {
+    write_atomic(path, |w| {
+        cache::write_grid(grid, metadata, w).map_err(sdf_err(path))
+    })
+}
+
+/// Writes a file through `write`, into a temporary file beside it that is renamed over
+/// `path` only once everything was written and flushed: readers see the old file or the
+/// new one, never half of one, and a failed write leaves no file behind.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    }
+    let tmp = temp_path(path);
+    let result = (|| {
+        let file = File::create(&tmp).map_err(io_err(&tmp))?;
+        let mut w = BufWriter::new(file);
+        write(&mut w)?;
+        let file = w.into_inner().map_err(|e| HarnessError::Io {
+            path: tmp.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all().map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_err(path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes a string atomically.
+pub fn write_string(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, |w| w.write_all(text.as_bytes()).map_err(io_err(path)))
+}
+
+/// Writes a value as pretty JSON atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| HarnessError::Invalid {
+        context: path.display().to_string(),
+        message: format!("cannot encode JSON: {e}"),
+    })?;
+    write_string(path, &(text + "\n"))
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".tmp{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("harness-io-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn failed_writes_leave_the_old_file() {
+        let d = scratch("atomic");
+        let p = d.join("out.txt");
+        write_string(&p, "old").unwrap();
+        let r = write_atomic(&p, |w| {
+            w.write_all(b"half").unwrap();
+            Err(HarnessError::Invalid {
+                context: "test".into(),
+                message: "stop".into(),
+            })
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
+        assert_eq!(
+            std::fs::read_dir(&d).unwrap().count(),
+            1,
+            "no temporary file is left"
+        );
+    }
+
+    #[test]
+    fn errors_name_the_file() {
+        let d = scratch("names");
+        let missing = d.join("nope.obj");
+        assert!(load_mesh(&missing).unwrap_err().to_string().contains("nope.obj"));
+        let bad = d.join("bad.stl");
+        std::fs::write(&bad, b"solid x\nfacet nonsense\n").unwrap();
+        let e = load_mesh(&bad).unwrap_err().to_string();
+        assert!(e.contains("bad.stl") && e.contains("STL"), "{e}");
+        let txt = d.join("mesh.ply");
+        std::fs::write(&txt, b"ply").unwrap();
+        assert!(matches!(load_mesh(&txt), Err(HarnessError::UnknownMeshFormat(_))));
+        let cache = d.join("grid.bin");
+        std::fs::write(&cache, b"TWSDFGRD\x01\x00\x00\x00").unwrap();
+        let e = load_grid(&cache).unwrap_err().to_string();
+        assert!(e.contains("grid.bin") && e.contains("truncated"), "{e}");
+    }
+
+    #[test]
+    fn grid_cache_round_trips_through_a_file() {
+        use sdf_grid::math::Point;
+        let d = scratch("cache");
+        let s = sdf_grid::Shape::Sphere {
+            center: Point::origin(),
+            radius: 0.3,
+        };
+        let spec = sdf_grid::GridSpec::new(Point::new(-0.5, -0.5, -0.5), 0.05, [21; 3]).unwrap();
+        let g = sdf_grid::generate::sample_shape(&s, spec).unwrap();
+        let p = d.join("sphere.twsdf");
+        save_grid(&p, &g, &serde_json::json!({"shape": "sphere"})).unwrap();
+        let (back, meta) = load_grid(&p).unwrap();
+        assert_eq!(back, g);
+        assert_eq!(meta["shape"], "sphere");
+    }
+}

@@ -1,0 +1,183 @@
+//! `thinwall collide`: one straight-line step of particles from a CSV file against a body,
+//! written to another CSV file, so anyone can check the collision step against their own
+//! reference.
+
+use std::path::Path;
+
+use collide_core::math::{Point, Real, Vector};
+use collide_core::{Body, CollisionMode, Particles, PassReport};
+use collide_penetration::Penetration;
+use collide_predictive::{Predictive, Variant};
+
+use crate::body::LoadedBody;
+use crate::error::{HarnessError, Result};
+
+/// The collision modes by their command-line names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModeName {
+    /// The exact time-of-impact variant (the default).
+    Predictive,
+    /// The paper's eqs. (4)-(7) as printed.
+    PredictivePaper,
+    /// The push-out baseline, eq. (3).
+    Penetration,
+}
+
+impl std::str::FromStr for ModeName {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "predictive" => Ok(Self::Predictive),
+            "predictive-paper" => Ok(Self::PredictivePaper),
+            "penetration" => Ok(Self::Penetration),
+            _ => Err(format!(
+                "unknown mode `{s}` (expected predictive, predictive-paper or penetration)"
+            )),
+        }
+    }
+}
+
+impl ModeName {
+    /// The mode itself.
+    pub fn mode(self) -> Box<dyn CollisionMode> {
+        match self {
+            Self::Predictive => Box::new(Predictive::variant(Variant::Exact)),
+            Self::PredictivePaper => Box::new(Predictive::variant(Variant::Paper)),
+            Self::Penetration => Box::new(Penetration::default()),
+        }
+    }
+}
+
+/// Particles read from `IN.csv`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleTable {
+    /// Positions, metres.
+    pub positions: Vec<Point>,
+    /// Velocities, m/s.
+    pub velocities: Vec<Vector>,
+}
+
+const IN_HEADER: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+
+/// Parses `x,y,z,vx,vy,vz` rows; `source` names the file in errors, which give the line
+/// and the field.
+pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
+    let fault = |line: usize, message: String| HarnessError::Invalid {
+        context: format!("{}:{line}", source.display()),
+        message,
+    };
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, l)| l).unwrap_or_default();
+    let names: Vec<&str> = header.trim().split(',').map(str::trim).collect();
+    if names != IN_HEADER {
+        return Err(fault(
+            1,
+            format!(
+                "header must be `{}`, got `{}`",
+                IN_HEADER.join(","),
+                header.trim()
+            ),
+        ));
+    }
+    let mut table = ParticleTable::default();
+    for (i, line) in lines {
+        let n = i + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != 6 {
+            return Err(fault(n, format!("expected 6 fields, got {}", cells.len())));
+        }
+        let mut v = [0.0; 6];
+        for (k, cell) in cells.iter().enumerate() {
+            let x: Real = cell
+                .parse()
+                .map_err(|_| fault(n, format!("field `{}`: `{cell}` is not a number", IN_HEADER[k])))?;
+            if !x.is_finite() {
+                return Err(fault(n, format!("field `{}`: {x} is not finite", IN_HEADER[k])));
+            }
+            v[k] = x;
+        }
+        table.positions.push(Point::new(v[0], v[1], v[2]));
+        table.velocities.push(Vector::new(v[3], v[4], v[5]));
+    }
+    Ok(table)
+}
+
+/// One step of `dt` seconds for every particle against `body`; returns the hit counts.
+pub fn collide(
+    body: &LoadedBody,
+    mode: ModeName,
+    dt: Real,
+    particles: &mut ParticleTable,
+) -> Result<(Vec<u32>, PassReport)> {
+    let d = &body.desc;
+    let b = Body::new(&body.grid)
+        .with_thickness(d.thickness.0)
+        .with_restitution(d.restitution.0)
+        .with_friction(d.friction.0);
+    let mut hits = vec![0u32; particles.positions.len()];
+    let report = mode
+        .mode()
+        .resolve(
+            &b,
+            Particles::new(&mut particles.positions, &mut particles.velocities).with_hits(&mut hits),
+            dt,
+        )
+        .map_err(|e| HarnessError::Invalid {
+            context: "collision step".into(),
+            message: e.to_string(),
+        })?;
+    Ok((hits, report))
+}
+
+/// Writes `x,y,z,vx,vy,vz,hit` rows in input order, atomically.
+pub fn write_particles(path: &Path, particles: &ParticleTable, hits: &[u32]) -> Result<()> {
+    crate::io::write_atomic(path, |w| {
+        let io = |source| HarnessError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        writeln!(w, "x,y,z,vx,vy,vz,hit").map_err(io)?;
+        for ((p, v), h) in particles.positions.iter().zip(&particles.velocities).zip(hits) {
+            // `{:?}` prints the shortest text that parses back to the same f64.
+            writeln!(
+                w,
+                "{:?},{:?},{:?},{:?},{:?},{:?},{h}",
+                p.x, p.y, p.z, v.x, v.y, v.z
+            )
+            .map_err(io)?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_errors_name_line_and_field() {
+        let p = Path::new("IN.csv");
+        assert!(parse_particles("x,y,z,vx,vy,vz\n1,2,3,4,5,6\n", p).is_ok());
+        let e = parse_particles("x,y,z,vx,vy\n", p).unwrap_err().to_string();
+        assert!(e.starts_with("IN.csv:1") && e.contains("header"), "{e}");
+        let e = parse_particles("x,y,z,vx,vy,vz\n1,2,3,4,5,6\n1,2,nan,4,5,6\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("IN.csv:3") && e.contains("`z`"), "{e}");
+        let e = parse_particles("x,y,z,vx,vy,vz\n1,2,3,4,five,6\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("IN.csv:2") && e.contains("`vy`") && e.contains("five"),
+            "{e}"
+        );
+        let e = parse_particles("x,y,z,vx,vy,vz\n1,2,3\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("6 fields"), "{e}");
+        assert!("bogus".parse::<ModeName>().is_err());
+    }
+}

@@ -1,0 +1,81 @@
+//! `cargo xtask`: regenerates what the documentation quotes, by running the release build
+//! of the `thinwall` tool (so xtask itself stays dependency-free and compiles in seconds).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+mod docs;
+
+const USAGE: &str = "\
+usage: cargo xtask <task>
+
+tasks:
+  table1         reproduce the paper's Table 1: results/table1.{json,csv,md}, docs/results.md
+  sdf-accuracy   measure generated distance fields: results/sdf_accuracy.{json,md}, docs/accuracy.md
+";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = project_root();
+    let result = match args.first().map(String::as_str) {
+        Some("table1") => table1(&root, &args[1..]),
+        Some("sdf-accuracy") => sdf_accuracy(&root, &args[1..]),
+        Some("-h" | "--help" | "help") => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        Some(other) => Err(format!("unknown task `{other}`\n\n{USAGE}")),
+        None => Err(USAGE.to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The workspace root: the parent of this crate's manifest directory.
+fn project_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace root")
+        .to_path_buf()
+}
+
+/// Runs `cargo run --release -p thinwall -- ARGS` from the root.
+fn thinwall(root: &Path, args: &[&str]) -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .current_dir(root)
+        .args(["run", "--release", "--quiet", "-p", "thinwall", "--"])
+        .args(args)
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`thinwall {}` failed ({status})", args.join(" ")))
+    }
+}
+
+fn table1(root: &Path, extra: &[String]) -> Result<(), String> {
+    let mut args = vec!["table1", "--out", "results"];
+    args.extend(extra.iter().map(String::as_str));
+    thinwall(root, &args)?;
+    let md = read(&root.join("results/table1.md"))?;
+    docs::write_section(&root.join("docs/results.md"), "table1", &md)
+}
+
+fn sdf_accuracy(root: &Path, extra: &[String]) -> Result<(), String> {
+    let mut args = vec!["sdf-accuracy", "--out", "results"];
+    args.extend(extra.iter().map(String::as_str));
+    thinwall(root, &args)?;
+    let md = read(&root.join("results/sdf_accuracy.md"))?;
+    docs::write_section(&root.join("docs/accuracy.md"), "sdf-accuracy", &md)
+}
+
+fn read(path: &Path) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+}
