@@ -3,3 +3,4 @@
 mod collide_penetration;
 mod collide_predictive;
 mod sdf_grid;
+mod thinwall_cli;

@@ -66,7 +66,7 @@
 //! ```
 //!
 //! Accuracy of the exact variant after one step against the analytic reflection
-//! (restitution 1, friction 0), from `cargo test -p collide-predictive --test lib accuracy -- --nocapture`,
+//! (restitution 1, friction 0), from `cargo test -p thinwall-tests sphere_position_error -- --nocapture`,
 //! position error in cell sizes `h`:
 //!
 //! | step (cells) | outside median | outside p99 | container median | container p99 |

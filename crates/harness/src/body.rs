@@ -313,9 +313,9 @@ fn json_error(path: &Path, e: serde_path_to_error::Error<serde_json::Error>) -> 
 
 /// Reads `path` and builds its grid (meshes are found relative to the file).
 pub fn load_body(path: &Path) -> Result<LoadedBody> {
-    let text = std::fs::read_to_string(path).map_err(|source| HarnessError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| HarnessError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let desc = parse_body(&text, path)?;
     let base = path.parent().unwrap_or(Path::new("."));
@@ -371,9 +371,9 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             };
             let mut opts = MeshSdfOptions::default().with_sign(sign);
             opts.max_distance = desc.max_distance.map(|d| d.0);
-            let (grid, _) = mesh_to_grid(&mesh, spec, &opts).map_err(|source| HarnessError::Sdf {
+            let (grid, _) = mesh_to_grid(&mesh, spec, &opts).map_err(|error| HarnessError::Sdf {
                 path: full.clone(),
-                source,
+                error,
             })?;
             if desc.invert {
                 if desc.shell {

@@ -7,20 +7,20 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum HarnessError {
     /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error (part of the message, so not repeated as a cause).
+        error: std::io::Error,
     },
     /// A mesh or grid cache file was refused by `sdf-grid`.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Sdf {
         /// The file.
         path: PathBuf,
-        /// What `sdf-grid` said.
-        source: sdf_grid::SdfError,
+        /// What `sdf-grid` said (part of the message, so not repeated as a cause).
+        error: sdf_grid::SdfError,
     },
     /// Building a grid failed.
     #[error("{0}")]

@@ -9,16 +9,16 @@ use sdf_grid::{SdfGrid, TriMesh, cache};
 use crate::error::{HarnessError, Result};
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> HarnessError + '_ {
-    move |source| HarnessError::Io {
+    move |error| HarnessError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 
 fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> HarnessError + '_ {
-    move |source| HarnessError::Sdf {
+    move |error| HarnessError::Sdf {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 
@@ -64,7 +64,7 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| HarnessError::Io {
             path: tmp.clone(),
-            source: e.into_error(),
+            error: e.into_error(),
         })?;
         file.sync_all().map_err(io_err(&tmp))?;
         std::fs::rename(&tmp, path).map_err(io_err(path))

@@ -7,6 +7,7 @@
 //! free of I/O and configuration.
 
 pub mod body;
+pub mod collide_accuracy;
 pub mod error;
 pub mod io;
 pub mod probe;

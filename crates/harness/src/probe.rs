@@ -135,9 +135,9 @@ pub fn collide(
 /// Writes `x,y,z,vx,vy,vz,hit` rows in input order, atomically.
 pub fn write_particles(path: &Path, particles: &ParticleTable, hits: &[u32]) -> Result<()> {
     crate::io::write_atomic(path, |w| {
-        let io = |source| HarnessError::Io {
+        let io = |error| HarnessError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         };
         writeln!(w, "x,y,z,vx,vy,vz,hit").map_err(io)?;
         for ((p, v), h) in particles.positions.iter().zip(&particles.velocities).zip(hits) {

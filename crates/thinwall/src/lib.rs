@@ -1,0 +1,132 @@
+//! The `thinwall` command-line tool as a library: argument parsing over `harness`, so the
+//! commands can be driven in-process (by the integration tests) exactly as from a shell.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::error::ErrorKind;
+use clap::{Parser, Subcommand};
+use harness::probe::{self, ModeName};
+use harness::sdf_accuracy::{self, SdfAccuracyConfig};
+use harness::table1;
+
+/// Particle fluids against thin walls stored as signed distance fields.
+#[derive(Parser)]
+#[command(name = "thinwall", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// One straight-line step of every particle in IN.csv against a body, written to OUT.csv.
+    Collide {
+        /// Body description (JSON).
+        #[arg(long)]
+        body: PathBuf,
+        /// Collision mode: predictive, predictive-paper or penetration.
+        #[arg(long, default_value = "predictive")]
+        mode: ModeName,
+        /// Time step, seconds.
+        #[arg(long)]
+        dt: f64,
+        /// Particles: a CSV file with header x,y,z,vx,vy,vz.
+        #[arg(long)]
+        input: PathBuf,
+        /// Result: a CSV file with header x,y,z,vx,vy,vz,hit.
+        #[arg(long)]
+        output: PathBuf,
+    },
+    /// Reproduce the paper's Table 1 (and its membrane variant): table1.{json,csv,md}.
+    Table1 {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Measure the accuracy of generated distance fields (analytic shapes, an icosphere
+    /// against the true sphere, normals) and write sdf_accuracy.{json,md}.
+    SdfAccuracy {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+/// What a run asks of the process: print help or version text and exit 0, or nothing.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// The command ran.
+    Done,
+    /// Help or version text to print on stdout.
+    Info(String),
+}
+
+/// Runs the tool with `args` (the first one is the program name, as in `std::env::args`).
+/// Errors carry a message naming the input at fault; a usage error is one of them.
+pub fn run<I, T>(args: I) -> anyhow::Result<Outcome>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => {
+            return Ok(Outcome::Info(e.to_string()));
+        }
+        Err(e) => bail!("{}", e.render().to_string().trim_end()),
+    };
+    match cli.command {
+        Command::Collide {
+            body,
+            mode,
+            dt,
+            input,
+            output,
+        } => {
+            if !(dt.is_finite() && dt > 0.0) {
+                bail!("--dt must be a positive number of seconds, got {dt}");
+            }
+            let loaded = harness::body::load_body(&body)?;
+            let text = std::fs::read_to_string(&input).with_context(|| format!("{}", input.display()))?;
+            let mut particles = probe::parse_particles(&text, &input)?;
+            let (hits, report) = probe::collide(&loaded, mode, dt, &mut particles)?;
+            probe::write_particles(&output, &particles, &hits)?;
+            eprintln!(
+                "{} particles: {} culled, {} hit, {} bounces, {} started inside; wrote {}",
+                report.tested,
+                report.culled,
+                report.hits,
+                report.bounces,
+                report.started_inside,
+                output.display()
+            );
+        }
+        Command::Table1 { out } => {
+            let t = table1::run(&table1::Setup::default()).context("table 1")?;
+            harness::io::write_json(&out.join("table1.json"), &t)?;
+            harness::io::write_string(&out.join("table1.csv"), &t.to_csv())?;
+            let md = t.to_markdown();
+            harness::io::write_string(&out.join("table1.md"), &md)?;
+            println!("{md}");
+            println!("wrote {}", out.join("table1.{json,csv,md}").display());
+        }
+        Command::SdfAccuracy { out, quick } => {
+            let config = if quick {
+                SdfAccuracyConfig::quick()
+            } else {
+                SdfAccuracyConfig::default()
+            };
+            let study = sdf_accuracy::run(&config).context("sdf accuracy study")?;
+            harness::io::write_json(&out.join("sdf_accuracy.json"), &study)?;
+            let md = study.to_markdown();
+            harness::io::write_string(&out.join("sdf_accuracy.md"), &md)?;
+            println!("{md}");
+            println!("wrote {}", out.join("sdf_accuracy.{json,md}").display());
+        }
+    }
+    Ok(Outcome::Done)
+}
