@@ -43,6 +43,9 @@ fn box_reference(p: &Point, min: &Point, max: &Point) -> Real {
     -faces.iter().copied().fold(Real::INFINITY, Real::min)
 }
 
+/// An exact distance function written independently of `Shape::distance`.
+type Reference = Box<dyn Fn(&Point) -> Real>;
+
 #[rstest]
 #[case::plane("plane")]
 #[case::sphere("sphere")]
@@ -56,7 +59,7 @@ fn box_reference(p: &Point, min: &Point, max: &Point) -> Real {
 fn analytic_nodes_match_exact_distance(#[case] name: &str) {
     let c = Point::new(0.05, -0.1, 0.02);
     let rot = na::UnitQuaternion::from_euler_angles(0.3, -0.5, 0.9);
-    let (shape, reference): (Shape, Box<dyn Fn(&Point) -> Real>) = match name {
+    let (shape, reference): (Shape, Reference) = match name {
         "plane" => {
             let n = Vector::new(0.3, 1.0, -0.2).normalize();
             (

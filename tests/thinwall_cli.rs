@@ -32,7 +32,10 @@ const MEMBRANE: &str = r#"{
 const PARTICLES: &str = "x,y,z,vx,vy,vz\n-4,4.1,0,5,-5,0\n-3,5,0,1,0,0\n-4,3.9,0,5,5,0\n";
 
 fn rows(text: &str) -> Vec<Vec<f64>> {
-    text.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect()
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect()
 }
 
 #[test]
@@ -41,7 +44,11 @@ fn collide_holds_a_membrane_from_both_sides() -> anyhow::Result<()> {
     std::fs::write(d.join("body.json"), MEMBRANE)?;
     std::fs::write(d.join("in.csv"), PARTICLES)?;
     let out = d.join("out.csv");
-    for (mode, holds) in [("predictive", true), ("predictive-paper", true), ("penetration", false)] {
+    for (mode, holds) in [
+        ("predictive", true),
+        ("predictive-paper", true),
+        ("penetration", false),
+    ] {
         run(&[
             "collide",
             "--body",
@@ -66,7 +73,10 @@ fn collide_holds_a_membrane_from_both_sides() -> anyhow::Result<()> {
         let kept = r[0][1] > 4.0 && r[2][1] < 4.0;
         assert_eq!(kept, holds, "{mode}: {r:?}");
         if mode == "predictive" {
-            assert!((r[0][0] + 2.0).abs() < 1e-9 && (r[0][1] - 5.94).abs() < 1e-9, "{r:?}");
+            assert!(
+                (r[0][0] + 2.0).abs() < 1e-9 && (r[0][1] - 5.94).abs() < 1e-9,
+                "{r:?}"
+            );
             assert_eq!(r[0][6], 1.0);
         }
     }
@@ -85,7 +95,17 @@ fn collide_reads_a_mesh_relative_to_the_body_file() -> anyhow::Result<()> {
     )?;
     std::fs::write(d.join("in.csv"), "x,y,z,vx,vy,vz\n0,2,0,0,-10,0\n")?;
     let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
-    run(&["collide", "--body", path(&body), "--dt", "0.2", "--input", path(&input), "--output", path(&out)])?;
+    run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--dt",
+        "0.2",
+        "--input",
+        path(&input),
+        "--output",
+        path(&out),
+    ])?;
     let r = rows(&std::fs::read_to_string(&out)?);
     // Falls 2 m, bounces off the top of the ball at y = 0.5 and rises 0.5 m: ends at 1.0.
     assert!((r[0][1] - 1.0).abs() < 0.01, "{r:?}");
@@ -101,23 +121,45 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     let out = d.join("out.csv");
     std::fs::write(&input, PARTICLES)?;
     let collide = |dt: &str| {
-        run(&["collide", "--body", path(&body), "--dt", dt, "--input", path(&input), "--output", path(&out)])
-            .map(|_| ())
-            .unwrap_err()
-            .to_string()
+        run(&[
+            "collide",
+            "--body",
+            path(&body),
+            "--dt",
+            dt,
+            "--input",
+            path(&input),
+            "--output",
+            path(&out),
+        ])
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
     };
-    std::fs::write(&body, MEMBRANE.replace("\"shell\": true", "\"shell\": true, \"colour\": 3"))?;
+    std::fs::write(
+        &body,
+        MEMBRANE.replace("\"shell\": true", "\"shell\": true, \"colour\": 3"),
+    )?;
     let e = collide("0.1");
     assert!(e.contains("body.json:3:") && e.contains("colour"), "{e}");
-    std::fs::write(&body, MEMBRANE.replace("\"thickness\": 0.02", "\"thickness\": -1"))?;
+    std::fs::write(
+        &body,
+        MEMBRANE.replace("\"thickness\": 0.02", "\"thickness\": -1"),
+    )?;
     let e = collide("0.1");
     assert!(e.contains("body.json:4:") && e.contains("thickness"), "{e}");
     std::fs::write(&body, r#"{"shape": {"kind": "mesh", "path": "missing.obj"}}"#)?;
     let e = collide("0.1");
     assert!(e.contains("missing.obj"), "{e}");
-    std::fs::write(&body, MEMBRANE.replace("0.02,\n  \"cell_size\"", "0.001,\n  \"cell_size\""))?;
+    std::fs::write(
+        &body,
+        MEMBRANE.replace("0.02,\n  \"cell_size\"", "0.001,\n  \"cell_size\""),
+    )?;
     let e = collide("0.1");
-    assert!(e.contains("thickness"), "a shell thinner than the grid can represent: {e}");
+    assert!(
+        e.contains("thickness"),
+        "a shell thinner than the grid can represent: {e}"
+    );
     std::fs::write(&body, MEMBRANE)?;
     assert!(collide("0").contains("dt"));
     assert!(collide("nan").contains("dt"));
@@ -126,7 +168,17 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     assert!(e.contains("in.csv:3") && e.contains("`vy`"), "{e}");
     std::fs::write(&input, "x,y,z\n1,2,3\n")?;
     assert!(collide("0.1").contains("header"));
-    let e = run(&["collide", "--body", path(&body), "--mode", "teleport", "--dt", "0.1"]).map(|_| ()).unwrap_err();
+    let e = run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--mode",
+        "teleport",
+        "--dt",
+        "0.1",
+    ])
+    .map(|_| ())
+    .unwrap_err();
     assert!(e.to_string().contains("teleport"), "{e}");
     assert!(!out.exists(), "nothing is written when the input is refused");
     Ok(())
@@ -138,10 +190,21 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
 fn committed_table1_is_current() -> anyhow::Result<()> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
     let now = table1::run(&table1::Setup::default())?;
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("results/table1.json"))?)?;
-    assert_eq!(json, serde_json::to_value(&now)?, "results/table1.json is stale: run `cargo xtask table1`");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("results/table1.json"))?)?;
+    assert_eq!(
+        json,
+        serde_json::to_value(&now)?,
+        "results/table1.json is stale: run `cargo xtask table1`"
+    );
     let doc = std::fs::read_to_string(root.join("docs/results.md"))?;
-    assert!(doc.contains(now.to_markdown().trim_end()), "docs/results.md is stale: run `cargo xtask table1`");
-    assert_eq!(std::fs::read_to_string(root.join("results/table1.csv"))?, now.to_csv());
+    assert!(
+        doc.contains(now.to_markdown().trim_end()),
+        "docs/results.md is stale: run `cargo xtask table1`"
+    );
+    assert_eq!(
+        std::fs::read_to_string(root.join("results/table1.csv"))?,
+        now.to_csv()
+    );
     Ok(())
 }

@@ -21,9 +21,12 @@
 //!   paths that would need more than [`CollideAccuracyConfig::max_bounces`] reflections
 //!   are left out and counted.
 //!
-//! The grids cover every start and end point of the flat cases (fields that do not depend
-//! on an axis are 3 nodes thin along it, where the clamped extension is exact), so the
-//! baseline's end-point test sees the same field the paths cross.
+//! Each (shape, step) gets a grid just large enough to hold every start point, every free
+//! end point `p + v dt` and every analytic end point, plus two cells (fields that do not
+//! depend on an axis are 3 nodes thin along it, where the clamped extension is exact), so
+//! the baseline's and the paper's end-point samples see the true field and not its
+//! extension beyond the grid. At 100 cells the sphere, container and box grids have
+//! 15-20 million nodes each.
 //!
 //! ```text
 //! cargo test --release -p harness collide_accuracy -- --ignored --nocapture
@@ -137,7 +140,11 @@ pub enum StudyMode {
 
 impl StudyMode {
     /// Every mode, in table order.
-    pub const ALL: [StudyMode; 3] = [StudyMode::Penetration, StudyMode::PredictivePaper, StudyMode::Predictive];
+    pub const ALL: [StudyMode; 3] = [
+        StudyMode::Penetration,
+        StudyMode::PredictivePaper,
+        StudyMode::Predictive,
+    ];
 
     /// The name used in tables.
     pub fn name(self) -> &'static str {
@@ -192,7 +199,7 @@ impl Default for CollideAccuracyConfig {
             steps_cells: vec![0.5, 2.0, 10.0, 30.0, 100.0],
             shapes: StudyShape::ALL.to_vec(),
             modes: StudyMode::ALL.to_vec(),
-            paths: 8000,
+            paths: 20_000,
             max_bounces: 64,
             seed: 2011,
         }
@@ -268,6 +275,11 @@ pub struct CollideAccuracyRow {
     pub leaked: usize,
     /// `leaked / paths` (dimensionless, in [0, 1]).
     pub leaked_fraction: Real,
+    /// Paths the mode reported no contact for (every path has an analytic one): those
+    /// that passed through the body or missed it, wherever they ended.
+    pub missed: usize,
+    /// Nodes of the row's grid.
+    pub grid_nodes: usize,
 }
 
 /// All results of the study.
@@ -294,8 +306,9 @@ impl CollideAccuracy {
             "Position error after one step against the analytic reflection (restitution 1, \
              friction 0), in cell sizes h = {} m, speed {} m/s; up to {} paths per row, seed {}; \
              leaked: paths ending inside the true solid (by more than 1e-9 m) or across the \
-             membrane.\n",
-            c.cell_size, c.speed, c.paths, c.seed
+             membrane; missed: paths the mode saw no contact for; left out: paths that need more \
+             than {} reflections.\n",
+            c.cell_size, c.speed, c.paths, c.seed, c.max_bounces
         );
         for &shape in &c.shapes {
             let rows: Vec<&CollideAccuracyRow> = self.rows.iter().filter(|r| r.shape == shape).collect();
@@ -314,6 +327,7 @@ impl CollideAccuracy {
                 "max (h)",
                 "max (m)",
                 "leaked",
+                "missed",
                 "left out",
             ]);
             for r in rows {
@@ -325,6 +339,7 @@ impl CollideAccuracy {
                     fmt_h(r.max_error_h),
                     format!("{:.1e}", r.max_error_m),
                     fmt_fraction(r.leaked_fraction),
+                    fmt_fraction(r.missed as Real / r.paths as Real),
                     r.left_out.to_string(),
                 ]);
             }
@@ -352,24 +367,18 @@ fn fmt_fraction(x: Real) -> String {
     }
 }
 
-/// Runs the study: the grids are built once per shape, then the (shape, step) pairs run in
-/// parallel, each from its own seeded stream, so the result does not depend on the number
-/// of threads.
+/// Runs the study: the (shape, step) pairs run in parallel, each on its own grid and from
+/// its own seeded stream, so the result does not depend on the number of threads.
 pub fn run(config: &CollideAccuracyConfig) -> Result<CollideAccuracy> {
     config.validate()?;
-    let max_step = config.steps_cells.iter().copied().fold(0.0, Real::max);
-    let cases = config
+    let jobs: Vec<(StudyShape, Real)> = config
         .shapes
-        .par_iter()
-        .map(|&shape| Case::new(shape, config.cell_size, max_step))
-        .collect::<Result<Vec<_>>>()?;
-    let jobs: Vec<(&Case, Real)> = cases
         .iter()
-        .flat_map(|c| config.steps_cells.iter().map(move |&s| (c, s)))
+        .flat_map(|&shape| config.steps_cells.iter().map(move |&s| (shape, s)))
         .collect();
     let rows = jobs
         .par_iter()
-        .map(|&(case, step)| case.rows(config, step))
+        .map(|&(shape, step)| Case::new(shape, config.cell_size, step)?.rows(config, step))
         .collect::<Result<Vec<_>>>()?;
     Ok(CollideAccuracy {
         config: config.clone(),
@@ -417,14 +426,23 @@ struct Case {
 const LEAK_TOLERANCE: Real = 1e-9;
 
 impl Case {
-    /// The body of `shape` at cell size `h` (metres), its grid large enough for steps of
-    /// up to `max_step` cells.
-    fn new(shape: StudyShape, h: Real, max_step: Real) -> Result<Case> {
+    /// The body of `shape` at cell size `h` (metres), its grid large enough for a step of
+    /// `step` cells.
+    fn new(shape: StudyShape, h: Real, step: Real) -> Result<Case> {
         let t = shape.thickness_cells() * h;
         let y0 = 0.685 * h;
-        // Half extent, in cells, of grids that must hold every start and end point of a
-        // flat case: the step, the contact disc and a margin.
-        let reach = (max_step + 12.0).ceil();
+        // Half extents, in cells, of grids centred near the origin that hold every start,
+        // free end and analytic end point: the farthest start or contact from the origin,
+        // plus the step, plus two cells.
+        let half = |farthest: Real| (farthest + step + 2.0).ceil();
+        let cube = |half: Real| {
+            GridSpec::new(
+                Point::new(-half * h, -half * h, -half * h),
+                h,
+                [2 * half as usize + 1; 3],
+            )
+        };
+        let reach = half(8.0);
         let n = 2 * reach as usize + 1;
         let lo = -reach * h;
         let plane = |point: Point, normal: Vector| PlaneSurface { point, normal };
@@ -458,7 +476,8 @@ impl Case {
                 let ball = Shape::Sphere { center, radius };
                 let inside = shape == StudyShape::SphereContainer;
                 let solid = if inside { ball.inverted() } else { ball };
-                let spec = GridSpec::new(Point::new(-32.0 * h, -32.0 * h, -32.0 * h), h, [65, 65, 65])?;
+                // Starts lie within 31.55 h of the centre outside, 23.45 h inside.
+                let spec = cube(half(if inside { 24.0 } else { 32.0 }))?;
                 let grid = sample_shape(&solid, spec)?;
                 let offset = SphereSurface {
                     center,
@@ -475,14 +494,22 @@ impl Case {
             StudyShape::BoxFaces => {
                 let a = 20.0 * h;
                 let (min, max) = (Point::new(-a, -a, -a), Point::new(a, a, a));
-                let spec = GridSpec::new(Point::new(-32.0 * h, -32.0 * h, -32.0 * h), h, [65, 65, 65])?;
+                // Contacts lie within hypot(20.25, 8) < 22 h of the centre.
+                let spec = cube(half(22.0))?;
                 let grid = sample_shape(&Shape::Cuboid { min, max }, spec)?;
                 // Above the face within 19 h of its centre the field is the distance to
                 // the face's plane, so every cell the incoming path crosses is linear.
-                let faces = [Vector::x(), -Vector::x(), Vector::y(), -Vector::y(), Vector::z(), -Vector::z()]
-                    .into_iter()
-                    .map(|nrm| face(Point::origin() + nrm * (a + t), nrm, 8.0, Some(10.0)))
-                    .collect();
+                let faces = [
+                    Vector::x(),
+                    -Vector::x(),
+                    Vector::y(),
+                    -Vector::y(),
+                    Vector::z(),
+                    -Vector::z(),
+                ]
+                .into_iter()
+                .map(|nrm| face(Point::origin() + nrm * (a + t), nrm, 8.0, Some(10.0)))
+                .collect();
                 let side = Side::Solid(Box::new(move |p| cuboid_signed_distance(p, &min, &max)));
                 (grid, Sampler::Faces(faces), side)
             }
@@ -524,9 +551,11 @@ impl Case {
             .map(|&mode| {
                 let mut pos: Vec<Point> = paths.paths.iter().map(|p| p.start).collect();
                 let mut vel: Vec<Vector> = paths.paths.iter().map(|p| p.direction * config.speed).collect();
+                let mut hits = vec![0u32; pos.len()];
+                let particles = Particles::new(&mut pos, &mut vel).with_hits(&mut hits);
                 let report = mode
                     .mode(config.max_bounces)
-                    .resolve(&body, Particles::new(&mut pos, &mut vel), dt)
+                    .resolve(&body, particles, dt)
                     .map_err(|e| HarnessError::Invalid {
                         context: format!("collide accuracy: {} with {}", self.shape.name(), mode.name()),
                         message: e.to_string(),
@@ -542,6 +571,7 @@ impl Case {
                     .zip(&paths.paths)
                     .filter(|(p, path)| self.wrong_side(p, &path.start))
                     .count();
+                let missed = hits.iter().filter(|&&c| c == 0).count();
                 let n = err.len();
                 Ok(CollideAccuracyRow {
                     shape: self.shape,
@@ -559,6 +589,8 @@ impl Case {
                     max_error_m: sorted_quantile(&err, 1.0),
                     leaked,
                     leaked_fraction: leaked as Real / n as Real,
+                    missed,
+                    grid_nodes: self.grid.spec().node_count(),
                 })
             })
             .collect()
@@ -611,7 +643,7 @@ impl Case {
                 let (lo, hi) = if surface.inside {
                     ((surface.radius - clear - len).max(0.0), surface.radius - clear)
                 } else {
-                    // Starts stay inside the grid (radius 24.5 h + 7.05 h < 32 h).
+                    // Starts lie within 24.5 h + 7.05 h of the centre.
                     let band = len.min(7.0 * h);
                     (surface.radius + clear, surface.radius + clear + band)
                 };
@@ -683,7 +715,10 @@ mod tests {
         for row in r.rows.iter().filter(|r| r.mode == StudyMode::Predictive) {
             assert_eq!(row.leaked, 0, "exact variant leaked: {row:?}");
             if row.shape.is_flat() {
-                assert!(row.max_error_m <= 1e-9, "flat surface off by more than 1e-9 m: {row:?}");
+                assert!(
+                    row.max_error_m <= 1e-9,
+                    "flat surface off by more than 1e-9 m: {row:?}"
+                );
                 assert_eq!(row.mode_contacts, row.analytic_contacts, "{row:?}");
             } else {
                 assert!(row.median_error_h <= 0.03, "median above 0.03 h: {row:?}");
@@ -757,7 +792,10 @@ mod tests {
         assert_eq!(p.bounces, 3);
         assert!((p.end - Point::new(0.5, 0.0, 0.0)).norm() < 1e-12, "{p:?}");
         assert!(reflect_path(&ball, Point::origin(), Vector::x(), 5.5, 2).is_none());
-        let outside = SphereSurface { inside: false, ..ball };
+        let outside = SphereSurface {
+            inside: false,
+            ..ball
+        };
         let p = reflect_path(&outside, Point::new(-3.0, 0.0, 0.0), Vector::x(), 4.0, 2).unwrap();
         assert_eq!(p.bounces, 1);
         assert!((p.end - Point::new(-3.0, 0.0, 0.0)).norm() < 1e-12, "{p:?}");

@@ -97,7 +97,7 @@ impl Shape {
                 }
             }
             Shape::Sphere { center, radius } => {
-                if !finite_p(center) || !(radius.is_finite() && *radius > 0.0) {
+                if !(finite_p(center) && radius.is_finite() && *radius > 0.0) {
                     return bad(format!(
                         "sphere needs a finite centre and a positive radius, got radius {radius}"
                     ));
@@ -120,7 +120,7 @@ impl Shape {
                 }
             }
             Shape::Capsule { a, b, radius } | Shape::Cylinder { a, b, radius } => {
-                if !finite_p(a) || !finite_p(b) || !(radius.is_finite() && *radius > 0.0) {
+                if !(finite_p(a) && finite_p(b) && radius.is_finite() && *radius > 0.0) {
                     return bad(format!(
                         "capsule or cylinder needs finite ends and a positive radius, got {radius}"
                     ));

@@ -194,7 +194,7 @@ fn node_range(spec: &GridSpec, lo: Real, hi: Real, axis: usize, band: Real) -> O
     let n = spec.dims()[axis];
     let a = ((lo - band - o) / h).ceil().max(0.0);
     let b = ((hi + band - o) / h).floor().min((n - 1) as Real);
-    (a <= b).then(|| (a as usize, b as usize))
+    (a <= b).then_some((a as usize, b as usize))
 }
 
 /// Fills `d2` with squared exact distances and `side` with the pseudonormal sign for every

@@ -204,10 +204,7 @@ mod tests {
             TriMesh::read_stl(std::io::Cursor::new(b"solid x\nfacet banana\n".to_vec())),
             Err(SdfError::MalformedMesh { format: "STL", .. })
         ));
-        assert!(matches!(
-            TriMesh::read_obj(&b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"[..]),
-            Err(_)
-        ));
+        assert!(TriMesh::read_obj(&b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"[..]).is_err());
         assert!(matches!(
             TriMesh::read_obj(&b"# nothing\n"[..]),
             Err(SdfError::EmptyMesh(_))

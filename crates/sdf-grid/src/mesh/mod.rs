@@ -202,7 +202,7 @@ impl TriMesh {
             .collect();
 
         // Edge use: key is the sorted vertex pair, value the (triangle, local edge, forward) uses.
-        let mut edges: HashMap<(u32, u32), Vec<(u32, u8, bool)>> = HashMap::with_capacity(nt * 3 / 2);
+        let mut edges: HashMap<(u32, u32), Vec<EdgeUse>> = HashMap::with_capacity(nt * 3 / 2);
         for (t, tri) in self.triangles.iter().enumerate() {
             for e in 0..3 {
                 let (u, v) = (tri[e], tri[(e + 1) % 3]);
@@ -254,6 +254,10 @@ impl TriMesh {
         self.edge_normals = edge_normals;
     }
 }
+
+/// One triangle's use of an edge: triangle index, local edge, and whether it runs from
+/// the lower vertex index to the higher.
+type EdgeUse = (u32, u8, bool);
 
 /// Merges vertices with bit-identical coordinates; returns the unique vertices and the map
 /// from old to new index. Exact equality is the only safe automatic rule: a tolerance
