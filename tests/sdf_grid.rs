@@ -485,3 +485,41 @@ fn generation_refuses_bad_requests() {
         .is_err()
     );
 }
+
+/// The Lipschitz constant bounds the interpolant's differences everywhere, including
+/// outside the grid, and lies between 1 and sqrt(3) for sampled distance fields.
+#[test]
+fn lipschitz_bound_holds_and_is_tight() {
+    use rand::{Rng, SeedableRng};
+    let mesh = torus_mesh(0.6, 0.25, 32, 16);
+    let (mesh_grid, _) = mesh_to_grid(&mesh, cube_spec(1.0, 33), &MeshSdfOptions::default()).unwrap();
+    let sphere = sample_shape(
+        &Shape::Sphere {
+            center: Point::origin(),
+            radius: 0.5,
+        },
+        cube_spec(1.0, 33),
+    )
+    .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+    for grid in [&mesh_grid, &sphere] {
+        let l = grid.lipschitz();
+        // Cells at a kink of the distance (the medial axis) carry the largest bound: next
+        // to the centre of a sampled sphere the interpolant really is sqrt(3) steep.
+        assert!(l >= 1.0 && l <= 3f64.sqrt() + 1e-12, "Lipschitz constant {l}");
+        for _ in 0..20_000 {
+            let mut p = || {
+                Point::new(
+                    rng.random_range(-1.3..1.3),
+                    rng.random_range(-1.3..1.3),
+                    rng.random_range(-1.3..1.3),
+                )
+            };
+            let (a, b) = (p(), p());
+            let (a, b) = (a, a + (b - a) * rng.random_range(0.0..0.2));
+            assert!(
+                (grid.distance(&a) - grid.distance(&b)).abs() <= l * (a - b).norm() * (1.0 + 1e-12) + 1e-15
+            );
+        }
+    }
+}

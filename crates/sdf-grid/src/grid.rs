@@ -173,8 +173,8 @@ pub struct SdfGrid {
     pub(crate) spec: GridSpec,
     pub(crate) kind: FieldKind,
     pub(crate) values: Vec<Real>,
-    /// Largest |difference| between neighbouring nodes along each axis, divided by `h`.
-    pub(crate) slopes: [Real; 3],
+    /// Lipschitz constant of the trilinear interpolant (see [`SdfGrid::lipschitz`]).
+    pub(crate) lipschitz: Real,
 }
 
 impl SdfGrid {
@@ -191,12 +191,12 @@ impl SdfGrid {
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SdfError::NonFiniteValue { index, value });
         }
-        let slopes = axis_slopes(&spec, &values);
+        let lipschitz = cell_lipschitz(&spec, &values);
         Ok(Self {
             spec,
             kind,
             values,
-            slopes,
+            lipschitz,
         })
     }
 
@@ -234,55 +234,64 @@ impl SdfGrid {
     /// A Lipschitz constant of the trilinear interpolant (dimensionless): for any two
     /// points `a`, `b`, `|distance(a) - distance(b)| <= lipschitz() * |a - b|`.
     ///
-    /// Inside a cell each partial derivative is a blend of that axis's node differences,
-    /// so it is bounded by the largest difference over `h`; outside the grid the field is
-    /// extended without growing. For an exact distance field this is at most `sqrt(3)`.
+    /// Inside a cell each partial derivative is a convex blend of the cell's four node
+    /// differences along that axis, so the gradient's length is bounded by the root sum of
+    /// squares of the three largest ones over `h`; the constant is the largest such bound
+    /// over all cells. Outside the grid the field is extended without growing. For a field
+    /// sampled from a true distance it is 1 where the distance is smooth (exactly 1 for a
+    /// plane) and up to `sqrt(3)` in cells at a kink, such as the centre of a sphere,
+    /// where the interpolant is genuinely that steep.
     pub fn lipschitz(&self) -> Real {
-        let [a, b, c] = self.slopes;
-        (a * a + b * b + c * c).sqrt()
+        self.lipschitz
     }
 }
 
-/// Largest neighbour difference along each axis, over `h`.
-fn axis_slopes(spec: &GridSpec, values: &[Real]) -> [Real; 3] {
+/// The largest per-cell gradient bound of the trilinear interpolant (see
+/// [`SdfGrid::lipschitz`]), computed plane by plane in parallel.
+fn cell_lipschitz(spec: &GridSpec, values: &[Real]) -> Real {
     use rayon::prelude::*;
-    let [nx, ny, _] = spec.dims;
-    let plane = nx * ny;
-    let h = spec.cell_size;
-    let per_plane: Vec<[Real; 3]> = values
-        .par_chunks(plane)
-        .enumerate()
-        .map(|(k, slab)| {
-            let mut m = [0.0 as Real; 3];
-            for j in 0..ny {
-                let row = &slab[j * nx..(j + 1) * nx];
+    let [nx, ny, nz] = spec.dims();
+    let (sy, sz) = (nx, nx * ny);
+    let worst = (0..nz - 1)
+        .into_par_iter()
+        .map(|k| {
+            let mut worst: Real = 0.0;
+            for j in 0..ny - 1 {
                 for i in 0..nx - 1 {
-                    m[0] = m[0].max((row[i + 1] - row[i]).abs());
-                }
-                if j + 1 < ny {
-                    let next = &slab[(j + 1) * nx..(j + 2) * nx];
-                    for i in 0..nx {
-                        m[1] = m[1].max((next[i] - row[i]).abs());
-                    }
+                    let b = i + sy * j + sz * k;
+                    let v = |d: usize| values[b + d];
+                    let c = [
+                        v(0),
+                        v(1),
+                        v(sy),
+                        v(sy + 1),
+                        v(sz),
+                        v(sz + 1),
+                        v(sz + sy),
+                        v(sz + sy + 1),
+                    ];
+                    let mx = (c[1] - c[0])
+                        .abs()
+                        .max((c[3] - c[2]).abs())
+                        .max((c[5] - c[4]).abs())
+                        .max((c[7] - c[6]).abs());
+                    let my = (c[2] - c[0])
+                        .abs()
+                        .max((c[3] - c[1]).abs())
+                        .max((c[6] - c[4]).abs())
+                        .max((c[7] - c[5]).abs());
+                    let mz = (c[4] - c[0])
+                        .abs()
+                        .max((c[5] - c[1]).abs())
+                        .max((c[6] - c[2]).abs())
+                        .max((c[7] - c[3]).abs());
+                    worst = worst.max(mx * mx + my * my + mz * mz);
                 }
             }
-            let up = (k + 1) * plane;
-            if up < values.len() {
-                let next = &values[up..up + plane];
-                for (a, b) in slab.iter().zip(next) {
-                    m[2] = m[2].max((b - a).abs());
-                }
-            }
-            m
+            worst
         })
-        .collect();
-    let mut m = [0.0 as Real; 3];
-    for p in per_plane {
-        for a in 0..3 {
-            m[a] = m[a].max(p[a]);
-        }
-    }
-    m.map(|d| d / h)
+        .reduce(|| 0.0, Real::max);
+    worst.sqrt() / spec.cell_size()
 }
 
 /// A zero-filled vector of `n` values, or [`SdfError::TooLarge`] if the allocator says no.
@@ -340,7 +349,7 @@ mod tests {
     }
 
     #[test]
-    fn slopes_of_a_linear_field() {
+    fn lipschitz_of_a_linear_field_is_its_slope() {
         let s = GridSpec::new(Point::origin(), 0.5, [4, 3, 5]).unwrap();
         let mut v = Vec::new();
         for k in 0..5 {
@@ -352,8 +361,6 @@ mod tests {
             }
         }
         let g = SdfGrid::from_values(s, FieldKind::Signed, v).unwrap();
-        assert!((g.slopes[0] - 2.0).abs() < 1e-12);
-        assert!((g.slopes[1] - 1.0).abs() < 1e-12);
-        assert!((g.slopes[2] - 0.5).abs() < 1e-12);
+        assert!((g.lipschitz() - (4.0f64 + 1.0 + 0.25).sqrt()).abs() < 1e-12);
     }
 }
