@@ -1,5 +1,14 @@
 //! The `thinwall` command-line tool as a library: argument parsing over `harness`, so the
 //! commands can be driven in-process (by the integration tests) exactly as from a shell.
+//!
+//! ```
+//! let out = std::env::temp_dir().join("thinwall-doc-table1");
+//! let outcome = thinwall::run(["thinwall", "table1", "--out", out.to_str().unwrap()])?;
+//! assert_eq!(outcome, thinwall::Outcome::Done);
+//! assert!(out.join("table1.json").exists());
+//! assert!(thinwall::run(["thinwall", "collide", "--dt", "-1"]).is_err());
+//! # Ok::<(), anyhow::Error>(())
+//! ```
 
 use std::path::PathBuf;
 
