@@ -208,3 +208,35 @@ fn committed_table1_is_current() -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+/// The accuracy studies quoted in `docs/` are what `cargo xtask sdf-accuracy` and
+/// `cargo xtask collide-accuracy` produce now.
+#[test]
+fn committed_studies_are_current() -> anyhow::Result<()> {
+    use harness::{collide_accuracy, sdf_accuracy};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let read = |p: &str| std::fs::read_to_string(root.join(p));
+    let sdf = sdf_accuracy::run(&sdf_accuracy::SdfAccuracyConfig::default())?;
+    assert!(
+        read("docs/accuracy.md")?.contains(sdf.to_markdown().trim_end()),
+        "run `cargo xtask sdf-accuracy`"
+    );
+    let json: serde_json::Value = serde_json::from_str(&read("results/sdf_accuracy.json")?)?;
+    assert_eq!(
+        json,
+        serde_json::to_value(&sdf)?,
+        "run `cargo xtask sdf-accuracy`"
+    );
+    let col = collide_accuracy::run(&collide_accuracy::CollideAccuracyConfig::default())?;
+    assert!(
+        read("docs/results.md")?.contains(col.to_markdown().trim_end()),
+        "run `cargo xtask collide-accuracy`"
+    );
+    let json: serde_json::Value = serde_json::from_str(&read("results/collide_accuracy.json")?)?;
+    assert_eq!(
+        json,
+        serde_json::to_value(&col)?,
+        "run `cargo xtask collide-accuracy`"
+    );
+    Ok(())
+}

@@ -100,16 +100,7 @@ fn flat_case(case: Flat) -> (SdfGrid, Real, Vec<Face>) {
     }
 }
 
-/// A unit vector orthogonal to `n`, at a uniform angle.
-fn tangent(n: &Vector, rng: &mut impl Rng) -> Vector {
-    loop {
-        let u = unit(rng);
-        let t = u - n * u.dot(n);
-        if t.norm() > 1e-3 {
-            return t.normalize();
-        }
-    }
-}
+use harness::reference::random_tangent as tangent;
 
 #[rstest]
 fn flat_surfaces_to_a_nanometre(

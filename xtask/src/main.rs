@@ -12,6 +12,8 @@ usage: cargo xtask <task>
 tasks:
   table1         reproduce the paper's Table 1: results/table1.{json,csv,md}, docs/results.md
   sdf-accuracy   measure generated distance fields: results/sdf_accuracy.{json,md}, docs/accuracy.md
+  collide-accuracy
+                 error against time step per shape and mode: results/collide_accuracy.{json,md}, docs/results.md
 ";
 
 fn main() -> ExitCode {
@@ -19,7 +21,20 @@ fn main() -> ExitCode {
     let root = project_root();
     let result = match args.first().map(String::as_str) {
         Some("table1") => table1(&root, &args[1..]),
-        Some("sdf-accuracy") => sdf_accuracy(&root, &args[1..]),
+        Some("sdf-accuracy") => study(
+            &root,
+            "sdf-accuracy",
+            "sdf_accuracy",
+            "docs/accuracy.md",
+            &args[1..],
+        ),
+        Some("collide-accuracy") => study(
+            &root,
+            "collide-accuracy",
+            "collide_accuracy",
+            "docs/results.md",
+            &args[1..],
+        ),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             Ok(())
@@ -68,12 +83,14 @@ fn table1(root: &Path, extra: &[String]) -> Result<(), String> {
     docs::write_section(&root.join("docs/results.md"), "table1", &md)
 }
 
-fn sdf_accuracy(root: &Path, extra: &[String]) -> Result<(), String> {
-    let mut args = vec!["sdf-accuracy", "--out", "results"];
+/// Runs the study `command` of `thinwall`, which writes `results/{stem}.md`, and splices
+/// that into the section named `command` of `doc`.
+fn study(root: &Path, command: &str, stem: &str, doc: &str, extra: &[String]) -> Result<(), String> {
+    let mut args = vec![command, "--out", "results"];
     args.extend(extra.iter().map(String::as_str));
     thinwall(root, &args)?;
-    let md = read(&root.join("results/sdf_accuracy.md"))?;
-    docs::write_section(&root.join("docs/accuracy.md"), "sdf-accuracy", &md)
+    let md = read(&root.join(format!("results/{stem}.md")))?;
+    docs::write_section(&root.join(doc), command, &md)
 }
 
 fn read(path: &Path) -> Result<String, String> {

@@ -28,10 +28,8 @@
 //! extension beyond the grid. At 100 cells the sphere, container and box grids have
 //! 15-20 million nodes each.
 //!
-//! ```text
-//! cargo test --release -p harness collide_accuracy -- --ignored --nocapture
-//! ```
-//! prints the default-size table.
+//! `cargo xtask collide-accuracy` writes the default-size table to
+//! `results/collide_accuracy.{json,md}` and `docs/results.md`.
 
 use collide_core::math::{Point, Real, Vector};
 use collide_core::{Body, CollisionMode, Particles};
@@ -802,15 +800,5 @@ mod tests {
         let (lo, hi) = (Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0));
         assert_eq!(cuboid_signed_distance(&Point::new(0.0, 0.5, 0.0), &lo, &hi), -0.5);
         assert_eq!(cuboid_signed_distance(&Point::new(0.0, 0.0, 3.0), &lo, &hi), 2.0);
-    }
-
-    /// The default-size table, printed for the documentation.
-    #[test]
-    #[ignore = "default size: run in release with --ignored --nocapture"]
-    fn default_size_table() {
-        let start = std::time::Instant::now();
-        let r = run(&CollideAccuracyConfig::default()).unwrap();
-        println!("{}", r.to_markdown());
-        println!("ran in {:.1} s", start.elapsed().as_secs_f64());
     }
 }

@@ -15,6 +15,7 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
+use harness::collide_accuracy::{self, CollideAccuracyConfig};
 use harness::probe::{self, ModeName};
 use harness::sdf_accuracy::{self, SdfAccuracyConfig};
 use harness::table1;
@@ -52,6 +53,16 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
+    },
+    /// Error against time step per shape and collision mode, against analytic reflections:
+    /// collide_accuracy.{json,md}.
+    CollideAccuracy {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
     },
     /// Measure the accuracy of generated distance fields (analytic shapes, an icosphere
     /// against the true sphere, normals) and write sdf_accuracy.{json,md}.
@@ -122,6 +133,19 @@ where
             harness::io::write_string(&out.join("table1.md"), &md)?;
             println!("{md}");
             println!("wrote {}", out.join("table1.{json,csv,md}").display());
+        }
+        Command::CollideAccuracy { out, quick } => {
+            let config = if quick {
+                CollideAccuracyConfig::quick()
+            } else {
+                CollideAccuracyConfig::default()
+            };
+            let study = collide_accuracy::run(&config).context("collision accuracy study")?;
+            harness::io::write_json(&out.join("collide_accuracy.json"), &study)?;
+            let md = study.to_markdown();
+            harness::io::write_string(&out.join("collide_accuracy.md"), &md)?;
+            println!("{md}");
+            println!("wrote {}", out.join("collide_accuracy.{json,md}").display());
         }
         Command::SdfAccuracy { out, quick } => {
             let config = if quick {
