@@ -523,3 +523,26 @@ fn lipschitz_bound_holds_and_is_tight() {
         }
     }
 }
+
+/// A triangle soup (every triangle with its own copies of its corners, as raw STL and
+/// UV-seamed OBJ files have) is welded back into a closed mesh and gets a signed field.
+#[test]
+fn triangle_soup_is_welded_and_signed() {
+    let m = TriMesh::icosphere(Point::origin(), 0.6, 2).unwrap();
+    let mut verts = Vec::new();
+    let mut tris = Vec::new();
+    for t in 0..m.triangles().len() {
+        let base = verts.len() as u32;
+        verts.extend(m.triangle(t));
+        tris.push([base, base + 1, base + 2]);
+    }
+    let soup = TriMesh::new(verts, tris).unwrap();
+    assert_eq!(
+        soup.report().welded_vertices,
+        3 * m.triangles().len() - m.vertices().len()
+    );
+    assert!(soup.report().is_closed());
+    let (grid, report) = mesh_to_grid(&soup, cube_spec(1.0, 17), &MeshSdfOptions::default()).unwrap();
+    assert_eq!(report.kind, FieldKind::Signed);
+    assert!(grid.distance(&Point::origin()) < -0.5);
+}

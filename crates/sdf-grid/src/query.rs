@@ -152,7 +152,7 @@ impl SdfGrid {
     #[inline]
     fn nodal_gradient(&self, ijk: [usize; 3]) -> Vector {
         let dims = self.spec.dims();
-        let h = self.spec.cell_size();
+        let inv_h = 1.0 / self.spec.cell_size();
         let mut g = Vector::zeros();
         for a in 0..3 {
             let mut lo = ijk;
@@ -163,8 +163,9 @@ impl SdfGrid {
             if ijk[a] + 1 < dims[a] {
                 hi[a] += 1;
             }
-            let span = (hi[a] - lo[a]) as Real * h;
-            g[a] = (self.node_value(hi[0], hi[1], hi[2]) - self.node_value(lo[0], lo[1], lo[2])) / span;
+            // One cell on the grid's faces, two inside; a multiply, not a divide, per axis.
+            let inv_span = if hi[a] - lo[a] == 2 { 0.5 * inv_h } else { inv_h };
+            g[a] = (self.node_value(hi[0], hi[1], hi[2]) - self.node_value(lo[0], lo[1], lo[2])) * inv_span;
         }
         g
     }
