@@ -192,9 +192,8 @@ fn committed_table1_is_current() -> anyhow::Result<()> {
     let now = table1::run(&table1::Setup::default())?;
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(root.join("results/table1.json"))?)?;
-    assert_eq!(
-        json,
-        serde_json::to_value(&now)?,
+    assert!(
+        json == serde_json::to_value(&now)?,
         "results/table1.json is stale: run `cargo xtask table1`"
     );
     let doc = std::fs::read_to_string(root.join("docs/results.md"))?;
@@ -202,9 +201,9 @@ fn committed_table1_is_current() -> anyhow::Result<()> {
         doc.contains(now.to_markdown().trim_end()),
         "docs/results.md is stale: run `cargo xtask table1`"
     );
-    assert_eq!(
-        std::fs::read_to_string(root.join("results/table1.csv"))?,
-        now.to_csv()
+    assert!(
+        std::fs::read_to_string(root.join("results/table1.csv"))? == now.to_csv(),
+        "results/table1.csv is stale: run `cargo xtask table1`"
     );
     Ok(())
 }
@@ -222,9 +221,8 @@ fn committed_studies_are_current() -> anyhow::Result<()> {
         "run `cargo xtask sdf-accuracy`"
     );
     let json: serde_json::Value = serde_json::from_str(&read("results/sdf_accuracy.json")?)?;
-    assert_eq!(
-        json,
-        serde_json::to_value(&sdf)?,
+    assert!(
+        json == serde_json::to_value(&sdf)?,
         "run `cargo xtask sdf-accuracy`"
     );
     let col = collide_accuracy::run(&collide_accuracy::CollideAccuracyConfig::default())?;
@@ -233,9 +231,8 @@ fn committed_studies_are_current() -> anyhow::Result<()> {
         "run `cargo xtask collide-accuracy`"
     );
     let json: serde_json::Value = serde_json::from_str(&read("results/collide_accuracy.json")?)?;
-    assert_eq!(
-        json,
-        serde_json::to_value(&col)?,
+    assert!(
+        json == serde_json::to_value(&col)?,
         "run `cargo xtask collide-accuracy`"
     );
     Ok(())

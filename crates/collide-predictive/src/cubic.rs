@@ -98,17 +98,45 @@ impl Cubic {
         None
     }
 
-    /// Narrows `[lo, hi]` with `f(lo) > 0 >= f(hi)` to adjacent floats; returns `lo`.
+    /// Narrows `[lo, hi]` with `f(lo) > 0 >= f(hi)` on a monotone piece to a width of
+    /// `TOLERANCE`; returns `lo`, where the cubic is still positive.
+    ///
+    /// Regula falsi with the Illinois modification (halve the retained end's value when
+    /// the same end moves twice) converges superlinearly from both sides, where plain
+    /// bisection needs some 40 halvings for the same width; bisection remains the
+    /// fallback when the secant point falls outside the bracket.
     fn bisect(&self, mut lo: Real, mut hi: Real) -> Real {
-        for _ in 0..64 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
+        /// Bracket width at which to stop, in units of the cell-local path parameter (the
+        /// contact is then known to a few rounding units of the cell size).
+        const TOLERANCE: Real = 1e-15;
+        let (mut flo, mut fhi) = (self.eval(lo), self.eval(hi));
+        let mut last = 0i8;
+        for _ in 0..100 {
+            if hi - lo <= TOLERANCE {
                 break;
             }
-            if self.eval(mid) > 0.0 {
-                lo = mid;
+            let mut x = (lo * fhi - hi * flo) / (fhi - flo);
+            if !(x > lo && x < hi) {
+                x = 0.5 * (lo + hi);
+                if !(x > lo && x < hi) {
+                    break;
+                }
+            }
+            let fx = self.eval(x);
+            if fx > 0.0 {
+                lo = x;
+                flo = fx;
+                if last == 1 {
+                    fhi *= 0.5;
+                }
+                last = 1;
             } else {
-                hi = mid;
+                hi = x;
+                fhi = fx;
+                if last == -1 {
+                    flo *= 0.5;
+                }
+                last = -1;
             }
         }
         lo

@@ -41,13 +41,14 @@ pub(crate) fn resolve(
         }
         // On a solid, move the contact onto the tricubic level set: the trilinear one lies
         // inside a convex surface (outside a concave one) by up to h^2/(4 r).
-        let tc = if smooth {
-            polish(grid, &p, &v, tc, remaining, level, ctx.cell_size).unwrap_or(tc)
+        let polished = if smooth {
+            polish(grid, &p, &v, tc, remaining, level, ctx.cell_size)
         } else {
-            tc
+            None
         };
+        let tc = polished.map_or(tc, |(s, _)| s);
         let contact = p + v * tc;
-        let n = contact_normal(grid, smooth, &contact, &v);
+        let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
         v = contact_response(&v, &n, ctx.restitution, ctx.friction);
         remaining = (remaining - tc).max(0.0);
         (p, remaining) = place_outside(grid, contact, &n, &v, remaining, level, margin);
@@ -67,11 +68,18 @@ pub(crate) fn resolve(
 /// has a kink within the stencil, and at the grid border, the central-difference gradient.
 /// Where the chosen one does not oppose the motion (a grazing contact on a coarse field)
 /// the interpolant's own gradient, whose dot product with the velocity is the rate at
-/// which the path enters, is used instead.
+/// which the path enters, is used instead. `polished` is the tricubic gradient where the
+/// contact polish already evaluated it (within 1e-12 h of `c`), saving a second stencil.
 #[inline]
-pub(crate) fn contact_normal(grid: &SdfGrid, smooth: bool, c: &Point, v: &Vector) -> Vector {
+pub(crate) fn contact_normal(
+    grid: &SdfGrid,
+    smooth: bool,
+    c: &Point,
+    v: &Vector,
+    polished: Option<Vector>,
+) -> Vector {
     let cubic = if smooth {
-        tricubic(grid, c).map(|(_, g)| g)
+        polished.or_else(|| tricubic(grid, c).map(|(_, g)| g))
     } else {
         None
     };
@@ -157,10 +165,10 @@ fn project_out(
 }
 
 /// Newton steps along the path from the trilinear contact time `tc` to the tricubic level
-/// set `phi = level`. `None` (keep `tc`) where the stencil leaves the grid, the path does
-/// not enter the tricubic field there, the steps do not settle, or they go more than half
-/// a cell along the path or out of `[0, max_time]`: the correction is for smooth surfaces
-/// only.
+/// set `phi = level`; returns the time and the tricubic gradient at the last step's start.
+/// `None` (keep `tc`) where the stencil leaves the grid, the path does not enter the
+/// tricubic field there, the steps do not settle, or they go more than half a cell along
+/// the path or out of `[0, max_time]`: the correction is for smooth surfaces only.
 fn polish(
     grid: &SdfGrid,
     p: &Point,
@@ -169,7 +177,7 @@ fn polish(
     max_time: Real,
     level: Real,
     h: Real,
-) -> Option<Real> {
+) -> Option<(Real, Vector)> {
     let speed = v.norm();
     let mut s = tc;
     for _ in 0..4 {
@@ -185,7 +193,7 @@ fn polish(
             return None;
         }
         if (ds * speed).abs() <= 1e-12 * h {
-            return Some(s);
+            return Some((s, g));
         }
     }
     None

@@ -33,17 +33,20 @@ pub(crate) fn tricubic(grid: &SdfGrid, p: &Point) -> Option<(Real, Vector)> {
     let v = grid.values();
     let mut g = Vector::zeros();
     let mut value = 0.0;
+    // Separable: blend each row of 4 along x first (value and x-derivative), then weight
+    // the 16 row sums by y and z.
     for k in 0..4 {
         for j in 0..4 {
             let row = base[0] + nx * (base[1] + j + ny * (base[2] + k));
+            let f = &v[row..row + 4];
+            let r0 = w[0][0] * f[0] + w[0][1] * f[1] + w[0][2] * f[2] + w[0][3] * f[3];
+            let r1 = dw[0][0] * f[0] + dw[0][1] * f[1] + dw[0][2] * f[2] + dw[0][3] * f[3];
             let (wj, dwj, wk, dwk) = (w[1][j], dw[1][j], w[2][k], dw[2][k]);
-            for i in 0..4 {
-                let f = v[row + i];
-                value += w[0][i] * wj * wk * f;
-                g.x += dw[0][i] * wj * wk * f;
-                g.y += w[0][i] * dwj * wk * f;
-                g.z += w[0][i] * wj * dwk * f;
-            }
+            let wjk = wj * wk;
+            value += wjk * r0;
+            g.x += wjk * r1;
+            g.y += dwj * wk * r0;
+            g.z += wj * dwk * r0;
         }
     }
     Some((value, g / h))
