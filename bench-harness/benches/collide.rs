@@ -46,8 +46,10 @@ fn unit(rng: &mut ChaCha8Rng) -> Vector {
 
 /// A seeded batch: `approaching` of every 10 particles start within one step of the
 /// sphere and head into it; the rest sit well clear of it (more than their reach) and move
-/// in random directions.
-fn batch(h: Real, approaching_in_10: usize) -> (Vec<Point>, Vec<Vector>) {
+/// in random directions. Particles are ordered by grid cell, as a particle solver keeps
+/// them for its neighbour search.
+fn batch(grid: &SdfGrid, approaching_in_10: usize) -> (Vec<Point>, Vec<Vector>) {
+    let h = grid.cell_size();
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let speed = STEP_CELLS * h / DT;
     let mut p = Vec::with_capacity(PARTICLES);
@@ -68,12 +70,16 @@ fn batch(h: Real, approaching_in_10: usize) -> (Vec<Point>, Vec<Vector>) {
             v.push(unit(&mut rng) * speed);
         }
     }
-    (p, v)
+    let mut order: Vec<usize> = (0..PARTICLES).collect();
+    order.sort_by_cached_key(|&i| bench_harness::cell_index(grid.spec(), &p[i]));
+    (
+        order.iter().map(|&i| p[i]).collect(),
+        order.iter().map(|&i| v[i]).collect(),
+    )
 }
 
 fn passes(c: &mut Criterion) {
     let grid = grid();
-    let h = grid.cell_size();
     let body = Body::new(&grid);
     let modes: [(&str, Box<dyn CollisionMode>); 3] = [
         ("penetration", Box::new(Penetration::default())),
@@ -84,7 +90,7 @@ fn passes(c: &mut Criterion) {
     group.throughput(Throughput::Elements(PARTICLES as u64));
     group.sample_size(20);
     for (mix, approaching) in [("far", 0), ("10pc_approaching", 1), ("all_approaching", 10)] {
-        let (p0, v0) = batch(h, approaching);
+        let (p0, v0) = batch(&grid, approaching);
         for (name, mode) in &modes {
             group.bench_with_input(BenchmarkId::new(*name, mix), &(), |b, _| {
                 b.iter_batched(

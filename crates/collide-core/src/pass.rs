@@ -303,6 +303,7 @@ fn run_chunk<M: CollisionMode + ?Sized>(
     let t = ctx.thickness;
     // Slack on the cull bound covers rounding in the two distance evaluations.
     let reach_factor = ctx.lipschitz * (1.0 + 1e-9);
+    let reach2 = reach_factor * reach_factor;
     let slack = 1e-12 * ctx.cell_size;
     for i in 0..positions.len() {
         let p = &mut positions[i];
@@ -313,11 +314,23 @@ fn run_chunk<M: CollisionMode + ?Sized>(
             0
         } else {
             report.tested += 1;
+            // The cached block bound settles most far particles without reading the grid.
+            let far = ctx.grid.lower_bound(p) - t - slack;
+            if cull && far > 0.0 && far * far > reach2 * step.norm_squared() {
+                *p += *v * dt;
+                report.culled += 1;
+                if let Some(h) = hits.as_deref_mut() {
+                    h[i] = 0;
+                }
+                continue;
+            }
             let phi = ctx.grid.distance(p);
             if phi < t {
                 report.started_inside += 1;
             }
-            if cull && phi - t > reach_factor * step.norm() + slack {
+            // Compared squared: no square root for the particles that are culled.
+            let clearance = phi - t - slack;
+            if cull && clearance > 0.0 && clearance * clearance > reach2 * step.norm_squared() {
                 *p += *v * dt;
                 report.culled += 1;
                 0

@@ -175,6 +175,10 @@ pub struct SdfGrid {
     pub(crate) values: Vec<Real>,
     /// Lipschitz constant of the trilinear interpolant (see [`SdfGrid::lipschitz`]).
     pub(crate) lipschitz: Real,
+    /// `1 / h`, kept so that queries multiply instead of divide.
+    pub(crate) inv_h: Real,
+    /// Smallest node value of each block of `BLOCK`³ cells (see [`SdfGrid::lower_bound`]).
+    pub(crate) blocks: Blocks,
 }
 
 impl SdfGrid {
@@ -192,11 +196,14 @@ impl SdfGrid {
             return Err(SdfError::NonFiniteValue { index, value });
         }
         let lipschitz = cell_lipschitz(&spec, &values);
+        let blocks = Blocks::new(&spec, &values);
         Ok(Self {
             spec,
             kind,
             values,
             lipschitz,
+            inv_h: 1.0 / spec.cell_size,
+            blocks,
         })
     }
 
@@ -292,6 +299,44 @@ fn cell_lipschitz(spec: &GridSpec, values: &[Real]) -> Real {
         })
         .reduce(|| 0.0, Real::max);
     worst.sqrt() / spec.cell_size()
+}
+
+/// Cells per block edge in the coarse summary behind [`SdfGrid::lower_bound`].
+pub(crate) const BLOCK: usize = 8;
+
+/// The smallest node value of every block of `BLOCK`³ cells (nodes `BLOCK b ..= BLOCK b +
+/// BLOCK`), x-fastest: 1/512 of the grid, small enough to stay in cache.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Blocks {
+    pub(crate) dims: [usize; 3],
+    pub(crate) min: Vec<Real>,
+}
+
+impl Blocks {
+    fn new(spec: &GridSpec, values: &[Real]) -> Self {
+        use rayon::prelude::*;
+        let [nx, ny, nz] = spec.dims();
+        let dims = [nx, ny, nz].map(|n| (n - 2) / BLOCK + 1);
+        let [bx, by, _] = dims;
+        let min = (0..dims.iter().product::<usize>())
+            .into_par_iter()
+            .map(|b| {
+                let (i, j, k) = (b % bx, (b / bx) % by, b / (bx * by));
+                let range = |c: usize, n: usize| c * BLOCK..=(c * BLOCK + BLOCK).min(n - 1);
+                let mut m = Real::INFINITY;
+                for kk in range(k, nz) {
+                    for jj in range(j, ny) {
+                        let row = nx * (jj + ny * kk);
+                        for ii in range(i, nx) {
+                            m = m.min(values[row + ii]);
+                        }
+                    }
+                }
+                m
+            })
+            .collect();
+        Self { dims, min }
+    }
 }
 
 /// A zero-filled vector of `n` values, or [`SdfError::TooLarge`] if the allocator says no.

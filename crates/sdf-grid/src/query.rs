@@ -47,7 +47,7 @@ impl SdfGrid {
     fn locate(&self, p: &Point) -> Cell {
         let dims = self.spec.dims();
         let origin = self.spec.origin();
-        let inv_h = 1.0 / self.spec.cell_size();
+        let inv_h = self.inv_h;
         let strides = [1, dims[0], dims[0] * dims[1]];
         let mut cell = Cell {
             base: 0,
@@ -96,7 +96,7 @@ impl SdfGrid {
 
     /// Interpolated distance at `p` (world, metres). See the module doc for points outside
     /// the grid.
-    #[inline]
+    #[inline(always)]
     pub fn distance(&self, p: &Point) -> Real {
         let c = self.locate(p);
         let v = self.corners(c.base);
@@ -106,6 +106,28 @@ impl SdfGrid {
         let c01 = lerp(v[4], v[5], tx);
         let c11 = lerp(v[6], v[7], tx);
         lerp(lerp(c00, c10, ty), lerp(c01, c11, ty), tz)
+    }
+
+    /// A lower bound on [`SdfGrid::distance`] at `p` (metres): the smallest node value of
+    /// the block of 8³ cells around `p`'s cell, from a summary 1/512 the size of the grid
+    /// that stays in cache. The interpolant is a convex blend of its cell's corners, so it
+    /// never drops below this; far from every surface the bound alone can show that a
+    /// particle cannot reach one, without touching the grid.
+    #[inline(always)]
+    pub fn lower_bound(&self, p: &Point) -> Real {
+        let dims = self.spec.dims();
+        let origin = self.spec.origin();
+        let b = &self.blocks;
+        let mut idx = 0;
+        let mut stride = 1;
+        for a in 0..3 {
+            let u = (p[a] - origin[a]) * self.inv_h;
+            // The cast saturates: NaN and negative values give cell 0.
+            let cell = (u as usize).min(dims[a] - 2);
+            idx += (cell / crate::grid::BLOCK) * stride;
+            stride *= b.dims[a];
+        }
+        b.min[idx]
     }
 
     /// The exact gradient of the trilinear interpolant at `p` (world frame, dimensionless).
@@ -122,7 +144,7 @@ impl SdfGrid {
         let c = self.locate(p);
         let v = self.corners(c.base);
         let [tx, ty, tz] = c.t;
-        let inv_h = 1.0 / self.spec.cell_size();
+        let inv_h = self.inv_h;
         let c00 = lerp(v[0], v[1], tx);
         let c10 = lerp(v[2], v[3], tx);
         let c01 = lerp(v[4], v[5], tx);
@@ -152,7 +174,7 @@ impl SdfGrid {
     #[inline]
     fn nodal_gradient(&self, ijk: [usize; 3]) -> Vector {
         let dims = self.spec.dims();
-        let inv_h = 1.0 / self.spec.cell_size();
+        let inv_h = self.inv_h;
         let mut g = Vector::zeros();
         for a in 0..3 {
             let mut lo = ijk;
@@ -255,6 +277,38 @@ mod tests {
         let huge = Point::new(1e300, -1e300, f64::INFINITY);
         assert!(grid.distance(&huge).is_finite());
         assert!(grid.gradient_central(&huge).iter().all(|c| c.is_finite()));
+    }
+
+    #[test]
+    fn lower_bound_never_exceeds_the_distance() {
+        let spec = GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.05, [41, 23, 37]).unwrap();
+        let mut v = Vec::new();
+        for k in 0..37 {
+            for j in 0..23 {
+                for i in 0..41 {
+                    v.push(spec.node_position(i, j, k).coords.norm() - 0.4);
+                }
+            }
+        }
+        let grid = SdfGrid::from_values(spec, FieldKind::Signed, v).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut tight = 0;
+        for _ in 0..20_000 {
+            let p = Point::new(
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-1.5..0.5),
+                rng.random_range(-1.5..1.5),
+            );
+            let (lb, d) = (grid.lower_bound(&p), grid.distance(&p));
+            assert!(lb <= d, "{lb} > {d} at {p:?}");
+            if d - lb < 0.6 {
+                tight += 1;
+            }
+        }
+        assert!(
+            tight > 10_000,
+            "the bound is within a block's reach of the distance"
+        );
     }
 
     #[test]
