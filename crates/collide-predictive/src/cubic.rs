@@ -61,7 +61,15 @@ impl Cubic {
             return Some(0.0);
         }
         let [c0, c1, c2, c3] = self.0;
-        let _ = c0;
+        // Bernstein coefficients on [0, 1]: the cubic lies within their convex hull, so if
+        // all are positive it has no root there, and most cells near (not at) a surface
+        // are settled without the derivative's roots.
+        let b1 = c0 + c1 / 3.0;
+        let b2 = c0 + (2.0 * c1 + c2) / 3.0;
+        let b3 = c0 + c1 + c2 + c3;
+        if b1 > 0.0 && b2 > 0.0 && b3 > 0.0 {
+            return None;
+        }
         let mut cuts = [1.0; 3];
         let mut n = 0;
         // Roots of c1 + 2 c2 s + 3 c3 s^2, in the cancellation-free form.

@@ -69,7 +69,7 @@ pub(crate) fn resolve(
 /// Where the chosen one does not oppose the motion (a grazing contact on a coarse field)
 /// the interpolant's own gradient, whose dot product with the velocity is the rate at
 /// which the path enters, is used instead. `polished` is the tricubic gradient where the
-/// contact polish already evaluated it (within 1e-9 h of `c`), saving a second stencil.
+/// contact polish already evaluated it (within 1e-6 h of `c`), saving a second stencil.
 #[inline]
 pub(crate) fn contact_normal(
     grid: &SdfGrid,
@@ -192,9 +192,9 @@ fn polish(
         if !((s - tc).abs() * speed <= 0.5 * h && (0.0..=max_time).contains(&s)) {
             return None;
         }
-        // Newton converges quadratically: after a step of 1e-9 h the error left is of
-        // order 1e-18 h.
-        if (ds * speed).abs() <= 1e-9 * h {
+        // Newton converges quadratically: after a step of 1e-6 h the error left is of
+        // order (1e-6 h)^2 / r, far below the contact margin for any radius r of a cell or more.
+        if (ds * speed).abs() <= 1e-6 * h {
             return Some((s, g));
         }
     }
