@@ -8,6 +8,7 @@ use collide_core::{Body, CollisionMode, Particles};
 use collide_penetration::Penetration;
 use collide_predictive::{Predictive, Variant};
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use harness::reference::random_unit_vector as unit;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sdf_grid::generate::sample_shape;
@@ -28,20 +29,6 @@ fn grid() -> SdfGrid {
         radius: RADIUS,
     };
     sample_shape(&sphere, bench_harness::cube_spec(128).expect("spec")).expect("grid")
-}
-
-fn unit(rng: &mut ChaCha8Rng) -> Vector {
-    loop {
-        let v = Vector::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 1e-3 && n <= 1.0 {
-            return v / n;
-        }
-    }
 }
 
 /// A seeded batch: `approaching` of every 10 particles start within one step of the

@@ -127,12 +127,8 @@ where
         }
         Command::Table1 { out } => {
             let t = table1::run(&table1::Setup::default()).context("table 1")?;
-            harness::io::write_json(&out.join("table1.json"), &t)?;
             harness::io::write_string(&out.join("table1.csv"), &t.to_csv())?;
-            let md = t.to_markdown();
-            harness::io::write_string(&out.join("table1.md"), &md)?;
-            println!("{md}");
-            println!("wrote {}", out.join("table1.{json,csv,md}").display());
+            write_study(&out, "table1", &t, &t.to_markdown())?;
         }
         Command::CollideAccuracy { out, quick } => {
             let config = if quick {
@@ -141,11 +137,7 @@ where
                 CollideAccuracyConfig::default()
             };
             let study = collide_accuracy::run(&config).context("collision accuracy study")?;
-            harness::io::write_json(&out.join("collide_accuracy.json"), &study)?;
-            let md = study.to_markdown();
-            harness::io::write_string(&out.join("collide_accuracy.md"), &md)?;
-            println!("{md}");
-            println!("wrote {}", out.join("collide_accuracy.{json,md}").display());
+            write_study(&out, "collide_accuracy", &study, &study.to_markdown())?;
         }
         Command::SdfAccuracy { out, quick } => {
             let config = if quick {
@@ -154,12 +146,22 @@ where
                 SdfAccuracyConfig::default()
             };
             let study = sdf_accuracy::run(&config).context("sdf accuracy study")?;
-            harness::io::write_json(&out.join("sdf_accuracy.json"), &study)?;
-            let md = study.to_markdown();
-            harness::io::write_string(&out.join("sdf_accuracy.md"), &md)?;
-            println!("{md}");
-            println!("wrote {}", out.join("sdf_accuracy.{json,md}").display());
+            write_study(&out, "sdf_accuracy", &study, &study.to_markdown())?;
         }
     }
     Ok(Outcome::Done)
+}
+
+/// Writes a study's results as `out/stem.json` and `out/stem.md`, and prints the table.
+fn write_study<T: serde::Serialize>(
+    out: &std::path::Path,
+    stem: &str,
+    results: &T,
+    md: &str,
+) -> anyhow::Result<()> {
+    harness::io::write_json(&out.join(format!("{stem}.json")), results)?;
+    harness::io::write_string(&out.join(format!("{stem}.md")), md)?;
+    println!("{md}");
+    println!("wrote {}", out.join(format!("{stem}.{{json,md}}")).display());
+    Ok(())
 }
