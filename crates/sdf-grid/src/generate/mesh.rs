@@ -93,8 +93,9 @@ pub struct MeshSdfReport {
     pub mesh: MeshReport,
 }
 
-/// Bytes per node while generating: the value, the band flag and the flood-fill queue.
-const BYTES_PER_NODE: u64 = 8 + 1 + 1 + 4;
+/// Bytes per node at the peak of generation: the value, the side and band flags, and the
+/// sweep's working copy of the values with its wake flags.
+const BYTES_PER_NODE: u64 = 8 + 1 + 1 + 8 + 1;
 
 /// A distance field of `mesh` on the grid `spec`.
 ///
@@ -165,7 +166,7 @@ pub fn mesh_to_grid(
     let sweep = (cap > band).then(|| fast_sweep(&spec, &mut values, &frozen, &opts.sweep));
 
     if kind == FieldKind::Signed {
-        flood_sign(&spec, &mut side, &frozen)?;
+        flood_sign(&spec, &mut side, &frozen);
         values.par_iter_mut().zip(side.par_iter()).for_each(|(v, &s)| {
             if s < 0 {
                 *v = -*v;
@@ -283,9 +284,9 @@ fn exact_band(mesh: &TriMesh, spec: &GridSpec, band: Real, d2: &mut [Real], side
 /// meet the band are filled from their band nodes, in parallel; a row that meets no band
 /// node has one sign throughout and takes it from a filled neighbouring row, by a
 /// breadth-first search over the (y, z) grid of rows.
-fn flood_sign(spec: &GridSpec, side: &mut [i8], frozen: &[bool]) -> Result<()> {
+fn flood_sign(spec: &GridSpec, side: &mut [i8], frozen: &[bool]) {
     let [nx, ny, nz] = spec.dims();
-    let filled: Vec<bool> = side
+    let mut done: Vec<bool> = side
         .par_chunks_mut(nx)
         .zip(frozen.par_chunks(nx))
         .map(|(row, frozen)| {
@@ -308,8 +309,7 @@ fn flood_sign(spec: &GridSpec, side: &mut [i8], frozen: &[bool]) -> Result<()> {
             }
         })
         .collect();
-    let mut done = filled.clone();
-    let mut queue: VecDeque<usize> = (0..ny * nz).filter(|&r| filled[r]).collect();
+    let mut queue: VecDeque<usize> = (0..ny * nz).filter(|&r| done[r]).collect();
     while let Some(r) = queue.pop_front() {
         let s = side[r * nx];
         let (j, k) = (r % ny, r / ny);
@@ -333,5 +333,4 @@ fn flood_sign(spec: &GridSpec, side: &mut [i8], frozen: &[bool]) -> Result<()> {
             visit(r + ny);
         }
     }
-    Ok(())
 }
