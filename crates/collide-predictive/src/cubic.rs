@@ -53,23 +53,33 @@ impl Cubic {
     /// it is not positive at 0. `None` when it stays positive on all of [0, 1].
     ///
     /// The interval is cut at the roots of the derivative into monotone pieces; the first
-    /// piece whose end is not positive brackets the root, which bisection then narrows to
-    /// rounding. No root can be stepped over: each piece is monotone.
+    /// piece whose end is not positive brackets the root, which safeguarded Newton steps
+    /// then narrow to rounding. No root can be stepped over: each piece is monotone.
+    #[inline(always)]
     pub(crate) fn first_nonpositive(&self) -> Option<Real> {
-        let mut lo = 0.0;
-        if self.eval(lo) <= 0.0 {
+        let flo = self.eval(0.0);
+        if flo <= 0.0 {
             return Some(0.0);
         }
         let [c0, c1, c2, c3] = self.0;
         // Bernstein coefficients on [0, 1]: the cubic lies within their convex hull, so if
         // all are positive it has no root there, and most cells near (not at) a surface
-        // are settled without the derivative's roots.
-        let b1 = c0 + c1 / 3.0;
-        let b2 = c0 + (2.0 * c1 + c2) / 3.0;
+        // are settled here, inlined into the walk, without the derivative's roots. The
+        // first two are tested times 3.
+        let b1 = 3.0 * c0 + c1;
+        let b2 = 3.0 * c0 + (2.0 * c1 + c2);
         let b3 = c0 + c1 + c2 + c3;
         if b1 > 0.0 && b2 > 0.0 && b3 > 0.0 {
             return None;
         }
+        self.first_root(flo)
+    }
+
+    /// [`Cubic::first_nonpositive`] past its quick tests; `flo = f(0) > 0`.
+    #[inline(never)]
+    fn first_root(&self, mut flo: Real) -> Option<Real> {
+        let [_, c1, c2, c3] = self.0;
+        let mut lo = 0.0;
         let mut cuts = [1.0; 3];
         let mut n = 0;
         // Roots of c1 + 2 c2 s + 3 c3 s^2, in the cancellation-free form.
@@ -98,32 +108,35 @@ impl Cubic {
             cuts.swap(0, 1);
         }
         for &hi in &cuts[..n + 1] {
-            if self.eval(hi) <= 0.0 {
-                return Some(self.bisect(lo, hi));
+            let fhi = self.eval(hi);
+            if fhi <= 0.0 {
+                return Some(self.refine(lo, hi, flo, fhi));
             }
-            lo = hi;
+            (lo, flo) = (hi, fhi);
         }
         None
     }
 
-    /// Narrows `[lo, hi]` with `f(lo) > 0 >= f(hi)` on a monotone piece to a width of
-    /// `TOLERANCE`; returns `lo`, where the cubic is still positive.
+    /// `c[1] + 2 c[2] s + 3 c[3] s^2`, the derivative.
+    #[inline]
+    fn slope(&self, s: Real) -> Real {
+        let c = &self.0;
+        (3.0 * c[3] * s + 2.0 * c[2]) * s + c[1]
+    }
+
+    /// Narrows `[lo, hi]` with `flo = f(lo) > 0 >= fhi = f(hi)` on a monotone piece to a
+    /// width of `TOLERANCE`; returns `lo`, where the cubic is still positive.
     ///
-    /// Regula falsi with the Illinois modification (halve the retained end's value when
-    /// the same end moves twice) converges superlinearly from both sides, where plain
-    /// bisection needs some 40 halvings for the same width; bisection remains the
-    /// fallback when the secant point falls outside the bracket.
-    fn bisect(&self, mut lo: Real, mut hi: Real) -> Real {
+    /// Newton steps from a secant start, kept inside the bracket (bisection where a step
+    /// leaves it), converge quadratically where regula falsi stalls on one side. Newton
+    /// approaches a root from one side only, so once its step is below the tolerance it is
+    /// pushed just past the root, which closes the bracket from the other side.
+    fn refine(&self, mut lo: Real, mut hi: Real, flo: Real, fhi: Real) -> Real {
         /// Bracket width at which to stop, in units of the cell-local path parameter (the
         /// contact is then known to a few rounding units of the cell size).
         const TOLERANCE: Real = 1e-15;
-        let (mut flo, mut fhi) = (self.eval(lo), self.eval(hi));
-        let mut last = 0i8;
+        let mut x = (lo * fhi - hi * flo) / (fhi - flo);
         for _ in 0..100 {
-            if hi - lo <= TOLERANCE {
-                break;
-            }
-            let mut x = (lo * fhi - hi * flo) / (fhi - flo);
             if !(x > lo && x < hi) {
                 x = 0.5 * (lo + hi);
                 if !(x > lo && x < hi) {
@@ -133,19 +146,18 @@ impl Cubic {
             let fx = self.eval(x);
             if fx > 0.0 {
                 lo = x;
-                flo = fx;
-                if last == 1 {
-                    fhi *= 0.5;
-                }
-                last = 1;
             } else {
                 hi = x;
-                fhi = fx;
-                if last == -1 {
-                    flo *= 0.5;
-                }
-                last = -1;
             }
+            if hi - lo <= TOLERANCE {
+                break;
+            }
+            let step = -fx / self.slope(x);
+            x = if step.abs() < 0.25 * TOLERANCE {
+                x + step + if fx > 0.0 { 0.5 } else { -0.5 } * TOLERANCE
+            } else {
+                x + step
+            };
         }
         lo
     }

@@ -14,59 +14,66 @@ use sdf_grid::SdfGrid;
 pub(crate) fn tricubic(grid: &SdfGrid, p: &Point) -> Option<(Real, Vector)> {
     let spec = grid.spec();
     let dims = spec.dims();
-    let h = spec.cell_size();
+    let inv_h = 1.0 / spec.cell_size();
     let o = spec.origin();
     let mut base = [0usize; 3];
     let mut w = [[0.0; 4]; 3];
     let mut dw = [[0.0; 4]; 3];
     for a in 0..3 {
-        let u = (p[a] - o[a]) / h;
-        if !(u >= 1.0 && u <= (dims[a] - 2) as Real) {
+        let u = (p[a] - o[a]) * inv_h;
+        // Signed integers: their conversions from and to floats are single instructions.
+        let top = dims[a] as i64 - 3;
+        if !(u >= 1.0 && u <= (top + 1) as Real) {
             return None;
         }
-        let i = (u as usize).min(dims[a] - 3);
-        let t = u - i as Real;
-        base[a] = i - 1;
-        (w[a], dw[a]) = lagrange4(t);
+        let i = (u as i64).min(top);
+        base[a] = (i - 1) as usize;
+        (w[a], dw[a]) = lagrange4(u - i as Real);
     }
     let [nx, ny, _] = dims;
     let v = grid.values();
-    let mut g = Vector::zeros();
-    let mut value = 0.0;
-    // Separable: blend each row of 4 along x first (value and x-derivative), then weight
-    // the 16 row sums by y and z.
+    let first = base[0] + nx * (base[1] + ny * base[2]);
+    // The whole stencil, so that the row reads below need no further bounds checks.
+    let stencil = &v[first..first + 3 * (nx * ny + nx) + 4];
+    // Separable: blend each row of 4 along x (value and x-derivative), then the row sums
+    // along y (value, x- and y-derivatives), then along z. The x blends are summed in two
+    // lanes (nodes 0, 2 and 1, 3), so that each row is read in two pairs.
+    let (wx, dwx) = (&w[0], &dw[0]);
+    let mut a = [0.0; 4];
+    let mut bx = [0.0; 4];
+    let mut by = [0.0; 4];
     for k in 0..4 {
+        let (mut sa, mut sx, mut sy) = (0.0, 0.0, 0.0);
         for j in 0..4 {
-            let row = base[0] + nx * (base[1] + j + ny * (base[2] + k));
-            let f = &v[row..row + 4];
-            let r0 = w[0][0] * f[0] + w[0][1] * f[1] + w[0][2] * f[2] + w[0][3] * f[3];
-            let r1 = dw[0][0] * f[0] + dw[0][1] * f[1] + dw[0][2] * f[2] + dw[0][3] * f[3];
-            let (wj, dwj, wk, dwk) = (w[1][j], dw[1][j], w[2][k], dw[2][k]);
-            let wjk = wj * wk;
-            value += wjk * r0;
-            g.x += wjk * r1;
-            g.y += dwj * wk * r0;
-            g.z += wj * dwk * r0;
+            let row = nx * (j + ny * k);
+            let f = &stencil[row..row + 4];
+            let v0 = [wx[0] * f[0] + wx[2] * f[2], wx[1] * f[1] + wx[3] * f[3]];
+            let v1 = [dwx[0] * f[0] + dwx[2] * f[2], dwx[1] * f[1] + dwx[3] * f[3]];
+            let (r0, r1) = (v0[0] + v0[1], v1[0] + v1[1]);
+            sa += w[1][j] * r0;
+            sx += w[1][j] * r1;
+            sy += dw[1][j] * r0;
         }
+        (a[k], bx[k], by[k]) = (sa, sx, sy);
     }
-    Some((value, g / h))
+    let dot = |x: &[Real; 4], y: &[Real; 4]| (x[0] * y[0] + x[1] * y[1]) + (x[2] * y[2] + x[3] * y[3]);
+    let value = dot(&w[2], &a);
+    let g = Vector::new(dot(&w[2], &bx), dot(&w[2], &by), dot(&dw[2], &a));
+    Some((value, g * inv_h))
 }
 
 /// Cubic Lagrange weights on nodes -1, 0, 1, 2 at `t` in [0, 1], and their derivatives.
 #[inline]
 fn lagrange4(t: Real) -> ([Real; 4], [Real; 4]) {
+    const SIXTH: Real = 1.0 / 6.0;
     let (a, b, c, d) = (t + 1.0, t, t - 1.0, t - 2.0);
-    let w = [
-        -b * c * d / 6.0,
-        a * c * d / 2.0,
-        -a * b * d / 2.0,
-        a * b * c / 6.0,
-    ];
+    let (ab, cd) = (a * b, c * d);
+    let w = [-b * cd * SIXTH, a * cd * 0.5, -ab * d * 0.5, ab * c * SIXTH];
     let dw = [
-        -(c * d + b * d + b * c) / 6.0,
-        (c * d + a * d + a * c) / 2.0,
-        -(b * d + a * d + a * b) / 2.0,
-        (b * c + a * c + a * b) / 6.0,
+        -(cd + b * (c + d)) * SIXTH,
+        (cd + a * (c + d)) * 0.5,
+        -(ab + d * (a + b)) * 0.5,
+        (ab + c * (a + b)) * SIXTH,
     ];
     (w, dw)
 }

@@ -37,19 +37,22 @@ pub fn time_of_impact(
         ],
         b: [velocity.x * inv_h, velocity.y * inv_h, velocity.z * inv_h],
         top: [
-            (dims[0] - 1) as Real,
-            (dims[1] - 1) as Real,
-            (dims[2] - 1) as Real,
+            (dims[0] as i64 - 1) as Real,
+            (dims[1] as i64 - 1) as Real,
+            (dims[2] as i64 - 1) as Real,
         ],
     };
     // Times at which the path enters or leaves the node box along some axis: between two
-    // of them each coordinate is either moving or clamped.
+    // of them each coordinate is either moving or clamped. An axis whose start and end
+    // both lie inside the box has none, which settles most paths without a division.
     let mut cuts = [0.0; 8];
     let mut n = 1;
     for ax in 0..3 {
-        if line.b[ax] != 0.0 {
-            for edge in [0.0, line.top[ax]] {
-                let t = (edge - line.a[ax]) / line.b[ax];
+        let (a, end, top) = (line.a[ax], line.a[ax] + line.b[ax] * max_time, line.top[ax]);
+        let inside = |u: Real| u > INSIDE && u < top - INSIDE;
+        if line.b[ax] != 0.0 && !(inside(a) && inside(end)) {
+            for edge in [0.0, top] {
+                let t = (edge - a) / line.b[ax];
                 if t > 0.0 && t < max_time {
                     cuts[n] = t;
                     n += 1;
@@ -59,7 +62,9 @@ pub fn time_of_impact(
     }
     cuts[n] = max_time;
     n += 1;
-    cuts[..n].sort_unstable_by(Real::total_cmp);
+    if n > 2 {
+        cuts[..n].sort_unstable_by(Real::total_cmp);
+    }
     for w in 0..n - 1 {
         let (ta, tb) = (cuts[w], cuts[w + 1]);
         if tb > ta
@@ -75,6 +80,10 @@ pub fn time_of_impact(
     None
 }
 
+/// How far inside the node box (in cells) both ends of a path must lie along an axis for
+/// the path to be taken as never leaving it along that axis; far above rounding.
+const INSIDE: Real = 1e-6;
+
 /// The path in grid index coordinates: `u(t) = a + b t`, nodes at `0..=top`.
 struct Line {
     a: [Real; 3],
@@ -89,24 +98,27 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option
     let values = grid.values();
     let strides = [1, dims[0], dims[0] * dims[1]];
     let tm = 0.5 * (ta + tb);
-    // Per axis: a clamped (constant) coordinate, or None while it moves.
-    let mut fixed: [Option<Real>; 3] = [None; 3];
-    let mut cell = [0usize; 3];
+    // Per axis `u(t) = a + b t`, with `b = 0` where the coordinate is clamped to a face.
+    let mut a = line.a;
+    let mut b = line.b;
+    let mut inv_b = [0.0; 3];
+    let mut cell = [0i64; 3];
     let mut next = [Real::INFINITY; 3];
     for ax in 0..3 {
-        let um = line.a[ax] + line.b[ax] * tm;
-        if line.b[ax] == 0.0 || um < 0.0 || um > line.top[ax] {
-            fixed[ax] = Some(um.clamp(0.0, line.top[ax]));
-        }
-        let u0 = fixed[ax]
-            .unwrap_or(line.a[ax] + line.b[ax] * ta)
-            .clamp(0.0, line.top[ax]);
-        cell[ax] = (u0 as usize).min(dims[ax] - 2);
-        if fixed[ax].is_none() {
-            next[ax] = crossing(line, ax, cell[ax]);
+        let um = a[ax] + b[ax] * tm;
+        let top = line.top[ax];
+        let u0 = if b[ax] == 0.0 || um < 0.0 || um > top {
+            (a[ax], b[ax]) = (um.clamp(0.0, top), 0.0);
+            a[ax]
+        } else {
+            (a[ax] + b[ax] * ta).clamp(0.0, top)
+        };
+        cell[ax] = (u0 as i64).min(dims[ax] as i64 - 2);
+        if b[ax] != 0.0 {
+            inv_b[ax] = 1.0 / b[ax];
+            next[ax] = crossing(a[ax], b[ax], inv_b[ax], cell[ax]);
         }
     }
-    let pos = |ax: usize, t: Real| fixed[ax].unwrap_or(line.a[ax] + line.b[ax] * t);
     let mut t0 = ta;
     loop {
         let mut k = 0;
@@ -115,15 +127,16 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option
                 k = ax;
             }
         }
-        let t1 = next[k].min(tb);
+        let t1 = if next[k] < tb { next[k] } else { tb };
         if t1 > t0 {
-            let base = cell[0] * strides[0] + cell[1] * strides[1] + cell[2] * strides[2];
+            let base =
+                cell[0] as usize * strides[0] + cell[1] as usize * strides[1] + cell[2] as usize * strides[2];
             let v = corners(values, base, strides);
             // The interpolant is a convex combination of the corners: no root if all are above.
-            if v.iter().copied().fold(Real::INFINITY, Real::min) <= level {
+            if min8(&v) <= level {
                 let local = |ax: usize| {
                     let c = cell[ax] as Real;
-                    let (x0, x1) = (pos(ax, t0) - c, pos(ax, t1) - c);
+                    let (x0, x1) = (a[ax] + b[ax] * t0 - c, a[ax] + b[ax] * t1 - c);
                     Linear(x0, x1 - x0)
                 };
                 let mut cubic = Cubic::trilinear(&v, local(0), local(1), local(2));
@@ -138,41 +151,51 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option
         }
         // Step into the neighbour along axis k. Rounding may put the last crossing just
         // before tb; then the cell stays and the walk finishes in it, leaving no gap.
-        let up = line.b[k] > 0.0;
-        if up && cell[k] + 2 < dims[k] {
+        let up = b[k] > 0.0;
+        if up && cell[k] + 2 < dims[k] as i64 {
             cell[k] += 1;
-            next[k] = crossing(line, k, cell[k]);
+            next[k] = crossing(a[k], b[k], inv_b[k], cell[k]);
         } else if !up && cell[k] > 0 {
             cell[k] -= 1;
-            next[k] = crossing(line, k, cell[k]);
+            next[k] = crossing(a[k], b[k], inv_b[k], cell[k]);
         } else {
             next[k] = Real::INFINITY;
         }
-        t0 = t1.max(t0);
+        if t1 > t0 {
+            t0 = t1;
+        }
     }
 }
 
-/// When the moving coordinate `ax` leaves cell `i`.
+/// When the coordinate `a + b t` (moving, `b != 0`, `inv_b = 1 / b`) leaves cell `i`.
 #[inline]
-fn crossing(line: &Line, ax: usize, i: usize) -> Real {
-    let b = line.b[ax];
-    let face = if b > 0.0 { i as Real + 1.0 } else { i as Real };
-    (face - line.a[ax]) / b
+fn crossing(a: Real, b: Real, inv_b: Real, i: i64) -> Real {
+    let face = if b > 0.0 { i + 1 } else { i };
+    (face as Real - a) * inv_b
 }
 
+/// The 8 corners of the cell at `base`, x fastest; one bounds check for all.
 #[inline]
 fn corners(v: &[Real], base: usize, s: [usize; 3]) -> [Real; 8] {
     let (sx, sy, sz) = (s[0], s[1], s[2]);
+    let v = &v[base..base + sz + sy + sx + 1];
     [
-        v[base],
-        v[base + sx],
-        v[base + sy],
-        v[base + sy + sx],
-        v[base + sz],
-        v[base + sz + sx],
-        v[base + sz + sy],
-        v[base + sz + sy + sx],
+        v[0],
+        v[sx],
+        v[sy],
+        v[sy + sx],
+        v[sz],
+        v[sz + sx],
+        v[sz + sy],
+        v[sz + sy + sx],
     ]
+}
+
+/// The smallest of 8 values (grid values are finite, so plain comparisons do).
+#[inline]
+fn min8(v: &[Real; 8]) -> Real {
+    let m = |x: Real, y: Real| if x < y { x } else { y };
+    m(m(m(v[0], v[1]), m(v[2], v[3])), m(m(v[4], v[5]), m(v[6], v[7])))
 }
 
 #[cfg(test)]
