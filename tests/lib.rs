@@ -3,4 +3,5 @@
 mod collide_penetration;
 mod collide_predictive;
 mod sdf_grid;
+mod sph_core;
 mod thinwall_cli;

@@ -14,6 +14,7 @@ tasks:
   sdf-accuracy   measure generated distance fields: results/sdf_accuracy.{json,md}, docs/accuracy.md
   collide-accuracy
                  error against time step per shape and mode: results/collide_accuracy.{json,md}, docs/results.md
+  stability      the largest stable step per solver: results/stability.{json,md}, docs/results.md
 ";
 
 fn main() -> ExitCode {
@@ -35,6 +36,7 @@ fn main() -> ExitCode {
             "docs/results.md",
             &args[1..],
         ),
+        Some("stability") => study(&root, "stability", "stability", "docs/results.md", &args[1..]),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             Ok(())

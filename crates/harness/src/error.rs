@@ -25,6 +25,12 @@ pub enum HarnessError {
     /// Building a grid failed.
     #[error("{0}")]
     Grid(#[from] sdf_grid::SdfError),
+    /// A collision body or step was refused.
+    #[error("{0}")]
+    Collide(#[from] collide_core::CollideError),
+    /// The fluid solver refused a parameter or the run blew up.
+    #[error("{0}")]
+    Sph(#[from] sph_core::SphError),
     /// A file whose name says neither OBJ nor STL.
     #[error("{}: unknown mesh format (expected a .obj or .stl file)", .0.display())]
     UnknownMeshFormat(PathBuf),

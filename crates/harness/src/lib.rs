@@ -24,12 +24,15 @@
 
 pub mod body;
 pub mod collide_accuracy;
+pub mod dam_break;
 pub mod error;
 pub mod io;
 pub mod probe;
 pub mod reference;
 pub mod sdf_accuracy;
+pub mod stability;
 pub mod table;
 pub mod table1;
+pub mod walls;
 
 pub use error::{HarnessError, Result};

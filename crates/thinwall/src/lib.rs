@@ -18,6 +18,7 @@ use clap::{Parser, Subcommand};
 use harness::collide_accuracy::{self, CollideAccuracyConfig};
 use harness::probe::{self, ModeName};
 use harness::sdf_accuracy::{self, SdfAccuracyConfig};
+use harness::stability::{self, StabilityConfig};
 use harness::table1;
 
 /// Particle fluids against thin walls stored as signed distance fields.
@@ -57,6 +58,16 @@ enum Command {
     /// Error against time step per shape and collision mode, against analytic reflections:
     /// collide_accuracy.{json,md}.
     CollideAccuracy {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// The largest stable step per solver on a dam break, and what fails beyond it:
+    /// stability.{json,md}.
+    Stability {
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -138,6 +149,15 @@ where
             };
             let study = collide_accuracy::run(&config).context("collision accuracy study")?;
             write_study(&out, "collide_accuracy", &study, &study.to_markdown())?;
+        }
+        Command::Stability { out, quick } => {
+            let config = if quick {
+                StabilityConfig::quick()
+            } else {
+                StabilityConfig::default()
+            };
+            let study = stability::run(&config).context("stability study")?;
+            write_study(&out, "stability", &study, &study.to_markdown())?;
         }
         Command::SdfAccuracy { out, quick } => {
             let config = if quick {

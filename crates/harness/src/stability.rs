@@ -1,0 +1,207 @@
+//! The stable step per solver: a dam break run at a ladder of fixed steps, each either
+//! surviving (with its density error and containment checked) or ending in a detected,
+//! named blow-up.
+
+use sdf_grid::math::Real;
+use sph_core::{Muller2003Params, SphError, TimeStep, WcsphParams};
+
+use crate::dam_break::{DamBreak, SolverChoice};
+use crate::error::Result;
+use crate::table::Table;
+
+/// What the study runs.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StabilityConfig {
+    /// Particles per axis of the block (spacing 0.04 m).
+    pub block: usize,
+    /// The container's far corner, metres.
+    pub container: [Real; 3],
+    /// Simulated seconds per run.
+    pub duration: Real,
+    /// The steps tried, seconds, ascending.
+    pub steps: Vec<Real>,
+    /// The solvers.
+    pub solvers: Vec<SolverChoice>,
+}
+
+impl Default for StabilityConfig {
+    fn default() -> Self {
+        Self {
+            block: 12,
+            container: [1.0, 1.0, 0.48],
+            duration: 1.0,
+            steps: vec![1e-4, 2e-4, 3e-4, 5e-4, 7e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3],
+            solvers: vec![
+                SolverChoice::Muller2003(Muller2003Params::default()),
+                SolverChoice::Wcsph(WcsphParams::default()),
+            ],
+        }
+    }
+}
+
+impl StabilityConfig {
+    /// A size that runs in seconds, for the tests.
+    pub fn quick() -> Self {
+        Self {
+            block: 8,
+            container: [0.64, 0.64, 0.32],
+            duration: 0.3,
+            steps: vec![5e-4, 2e-3, 5e-3],
+            ..Self::default()
+        }
+    }
+
+    /// The study's dam break for one solver at a fixed step `dt` (seconds).
+    pub fn scene(&self, solver: SolverChoice, dt: Real) -> DamBreak {
+        DamBreak {
+            container: self.container.into(),
+            solver,
+            time_step: TimeStep::Fixed(dt),
+            ..DamBreak::cube(self.block)
+        }
+    }
+}
+
+/// One run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StabilityRun {
+    /// Solver name.
+    pub solver: String,
+    /// Fixed step, seconds.
+    pub dt: Real,
+    /// Whether the run reached its end with every particle in the container.
+    pub stable: bool,
+    /// Steps taken (up to the failure).
+    pub steps: u64,
+    /// The largest CFL number seen.
+    pub max_cfl: Real,
+    /// Mean compression over the last fifth of the run (stable runs), relative.
+    pub final_density_error: Option<Real>,
+    /// Particles that left the container (a failure when non-zero).
+    pub escaped: usize,
+    /// The detected failure, as reported.
+    pub failure: Option<String>,
+}
+
+/// The study's result.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StabilityStudy {
+    /// What was run.
+    pub config: StabilityConfig,
+    /// Every run, by solver then step.
+    pub runs: Vec<StabilityRun>,
+    /// Per solver, the largest step below which every step tried was stable, seconds.
+    pub stable_limit: Vec<(&'static str, Option<Real>)>,
+}
+
+/// Runs one solver at one step.
+///
+/// # Errors
+/// A scene that cannot be built (a blow-up is a result, not an error).
+pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Result<StabilityRun> {
+    let scene = config.scene(solver, dt);
+    let mut sim = scene.build()?;
+    let mut max_cfl: Real = 0.0;
+    let mut escaped = 0;
+    let mut tail = (0.0, 0usize);
+    let settle_from = 0.8 * config.duration;
+    let outcome = sim.run_until(config.duration, |_, r| {
+        max_cfl = max_cfl.max(r.cfl);
+        escaped += r.escaped;
+        if r.time > settle_from {
+            tail.0 += r.density_error;
+            tail.1 += 1;
+        }
+        Ok(())
+    });
+    let inside = sim
+        .fluid()
+        .positions
+        .iter()
+        .all(|p| scene.container_bounds().contains(p));
+    let failure = match outcome {
+        Ok(_) if escaped == 0 && inside => None,
+        Ok(_) => Some(format!("{escaped} particles left the container")),
+        Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => Some(e.to_string()),
+        Err(e) => return Err(e.into()),
+    };
+    let stable = failure.is_none();
+    Ok(StabilityRun {
+        solver: solver.name().to_string(),
+        dt,
+        stable,
+        steps: sim.steps(),
+        max_cfl,
+        final_density_error: (stable && tail.1 > 0).then(|| tail.0 / tail.1 as Real),
+        escaped,
+        failure,
+    })
+}
+
+/// Runs the study.
+///
+/// # Errors
+/// A scene that cannot be built (a blow-up is a result, not an error).
+pub fn run(config: &StabilityConfig) -> Result<StabilityStudy> {
+    let mut runs = Vec::new();
+    let mut stable_limit = Vec::new();
+    for &solver in &config.solvers {
+        let mut limit = None;
+        let mut unbroken = true;
+        for &dt in &config.steps {
+            let r = run_one(config, solver, dt)?;
+            unbroken &= r.stable;
+            if unbroken {
+                limit = Some(dt);
+            }
+            runs.push(r);
+        }
+        stable_limit.push((solver.name(), limit));
+    }
+    Ok(StabilityStudy {
+        config: config.clone(),
+        runs,
+        stable_limit,
+    })
+}
+
+impl StabilityStudy {
+    /// The study as Markdown.
+    pub fn to_markdown(&self) -> String {
+        let c = &self.config;
+        let mut out = format!(
+            "Dam break of {}³ particles (spacing 0.04 m) in a {} m x {} m x {} m box, {} s simulated, \
+             fixed steps, predictive collisions.\n\n",
+            c.block, c.container[0], c.container[1], c.container[2], c.duration
+        );
+        let mut t = Table::new(["solver", "largest stable dt (s)"]);
+        for (name, limit) in &self.stable_limit {
+            t.row([
+                name.to_string(),
+                limit.map_or("none tried".into(), |l| format!("{l:.1e}")),
+            ]);
+        }
+        out += &t.to_markdown();
+        out += "\n";
+        let mut t = Table::new([
+            "solver",
+            "dt (s)",
+            "outcome",
+            "steps",
+            "max CFL",
+            "final density error",
+        ]);
+        for r in &self.runs {
+            t.row([
+                r.solver.to_string(),
+                format!("{:.1e}", r.dt),
+                r.failure.clone().unwrap_or_else(|| "stable".into()),
+                r.steps.to_string(),
+                format!("{:.3}", r.max_cfl),
+                r.final_density_error
+                    .map_or("-".into(), |e| format!("{:.3}%", e * 100.0)),
+            ]);
+        }
+        out + &t.to_markdown()
+    }
+}

@@ -1,0 +1,272 @@
+//! The fluid's walls from SDF bodies: `sph-core`'s [`Boundary`] over `collide-core` bodies
+//! and any collision mode.
+//!
+//! This is where the fluid solver meets the collision crates; neither knows the other.
+
+use collide_core::{Body, CollisionMode, Particles, PassOptions};
+use sdf_grid::SdfGrid;
+use sdf_grid::math::{Point, Real, Vector};
+use sph_core::{Boundary, BoundaryError, BoundaryReport, WallSample};
+
+/// One wall: a grid and its contact parameters (see [`collide_core::Body`]).
+#[derive(Clone, Debug)]
+pub struct Wall {
+    /// The distance field, metres.
+    pub grid: SdfGrid,
+    /// Contact distance from the surface, metres.
+    pub thickness: Real,
+    /// Normal restitution in [0, 1].
+    pub restitution: Real,
+    /// Coulomb friction coefficient.
+    pub friction: Real,
+}
+
+impl Wall {
+    /// A wall with the paper's defaults (thickness 0, elastic, frictionless).
+    pub fn new(grid: SdfGrid) -> Self {
+        Self {
+            grid,
+            thickness: 0.0,
+            restitution: 1.0,
+            friction: 0.0,
+        }
+    }
+
+    /// The collision body this wall stands for.
+    pub fn body(&self) -> Body<'_> {
+        Body::new(&self.grid)
+            .with_thickness(self.thickness)
+            .with_restitution(self.restitution)
+            .with_friction(self.friction)
+    }
+}
+
+/// Walls resolved with one collision mode.
+///
+/// Bodies are resolved one after another. The first moves every particle over the step;
+/// each later body re-runs the step from the start position along the straight chord to
+/// where the earlier bodies left the particle, and a contact it finds replaces the earlier
+/// result. A particle that touches two bodies in one step therefore keeps the later
+/// contact, evaluated along the chord.
+pub struct SdfWalls {
+    walls: Vec<Wall>,
+    mode: Box<dyn CollisionMode>,
+    options: PassOptions,
+}
+
+impl SdfWalls {
+    /// Walls resolved by `mode`.
+    ///
+    /// # Errors
+    /// The first wall that `collide-core` refuses (a thickness a shell cannot represent,
+    /// a restitution outside [0, 1]).
+    pub fn new(walls: Vec<Wall>, mode: Box<dyn CollisionMode>) -> Result<Self, collide_core::CollideError> {
+        for w in &walls {
+            w.body().validate()?;
+        }
+        Ok(Self {
+            walls,
+            mode,
+            options: PassOptions::default(),
+        })
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// The collision mode's name.
+    pub fn mode_name(&self) -> &'static str {
+        self.mode.name()
+    }
+}
+
+fn add(report: &mut BoundaryReport, r: &collide_core::PassReport) {
+    report.merge(&BoundaryReport {
+        tested: r.tested,
+        culled: r.culled,
+        hits: r.hits,
+        contacts: r.bounces,
+        started_inside: r.started_inside,
+    });
+}
+
+impl Boundary for SdfWalls {
+    fn is_empty(&self) -> bool {
+        self.walls.is_empty()
+    }
+
+    fn for_each_wall(&self, p: &Point, reach: Real, f: &mut dyn FnMut(WallSample)) {
+        for w in &self.walls {
+            // The cached block minimum rejects most particles without reading the grid.
+            if w.grid.lower_bound(p) > reach {
+                continue;
+            }
+            let dg = w.grid.distance_and_gradient(p);
+            if dg.distance >= reach {
+                continue;
+            }
+            let n = dg.gradient.norm();
+            if n > 0.0 && n.is_finite() {
+                f(WallSample {
+                    distance: dg.distance,
+                    normal: dg.gradient / n,
+                });
+            }
+        }
+    }
+
+    fn advance(
+        &self,
+        positions: &mut [Point],
+        velocities: &mut [Vector],
+        dt: Real,
+    ) -> Result<BoundaryReport, BoundaryError> {
+        let mut report = BoundaryReport::default();
+        let Some((first, rest)) = self.walls.split_first() else {
+            for (p, v) in positions.iter_mut().zip(velocities.iter()) {
+                *p += v * dt;
+            }
+            return Ok(report);
+        };
+        let start = if rest.is_empty() {
+            Vec::new()
+        } else {
+            positions.to_vec()
+        };
+        let r = self.mode.resolve_with(
+            &first.body(),
+            Particles::new(positions, velocities),
+            dt,
+            &self.options,
+        )?;
+        add(&mut report, &r);
+        for w in rest {
+            let mut p = start.clone();
+            let mut v: Vec<Vector> = start
+                .iter()
+                .zip(positions.iter())
+                .map(|(a, b)| (b - a) / dt)
+                .collect();
+            let mut hits = vec![0u32; p.len()];
+            let r = self.mode.resolve_with(
+                &w.body(),
+                Particles::new(&mut p, &mut v).with_hits(&mut hits),
+                dt,
+                &self.options,
+            )?;
+            add(&mut report, &r);
+            for i in 0..hits.len() {
+                if hits[i] > 0 {
+                    positions[i] = p[i];
+                    velocities[i] = v[i];
+                }
+            }
+        }
+        Ok(report)
+    }
+
+    fn project_out(&self, positions: &mut [Point]) -> Result<usize, BoundaryError> {
+        let mut moved = 0;
+        for p in positions.iter_mut() {
+            let mut was_inside = false;
+            for w in &self.walls {
+                // Newton steps to just past phi = thickness, clear of the passes' contact
+                // margin, along the smoothed gradient; a few suffice for a distance field.
+                let target = w.thickness + 1e-6 * w.grid.spec().cell_size();
+                for _ in 0..16 {
+                    let dg = w.grid.distance_and_central_gradient(p);
+                    if dg.distance >= target {
+                        break;
+                    }
+                    was_inside = true;
+                    let g2 = dg.gradient.norm_squared();
+                    if g2.is_nan() || g2 <= 1e-12 {
+                        break;
+                    }
+                    *p += dg.gradient * ((target - dg.distance) / g2 * 1.0001);
+                }
+            }
+            moved += usize::from(was_inside);
+        }
+        Ok(moved)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use sdf_grid::generate::sample_shape;
+    use sdf_grid::math::Aabb;
+    use sdf_grid::{GridSpec, Shape};
+
+    use super::*;
+
+    fn floor() -> SdfGrid {
+        let floor = Shape::Plane {
+            point: Point::origin(),
+            normal: Vector::y(),
+        };
+        let spec = GridSpec::covering(
+            &Aabb::new(Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0)),
+            0.05,
+        )
+        .unwrap();
+        sample_shape(&floor, spec).unwrap()
+    }
+
+    #[test]
+    fn projects_particles_out_and_samples_walls() {
+        let walls = SdfWalls::new(
+            vec![Wall::new(floor())],
+            crate::probe::ModeName::Predictive.mode(),
+        )
+        .unwrap();
+        let mut p = vec![Point::new(0.1, -0.3, 0.2), Point::new(0.0, 0.5, 0.0)];
+        assert_eq!(walls.project_out(&mut p).unwrap(), 1);
+        assert!(p[0].y >= 0.0 && p[0].y < 1e-4, "{}", p[0].y);
+        assert_eq!(p[1], Point::new(0.0, 0.5, 0.0));
+        let mut seen = Vec::new();
+        walls.for_each_wall(&Point::new(0.0, 0.03, 0.0), 0.08, &mut |s| seen.push(s));
+        assert_eq!(seen.len(), 1);
+        assert!((seen[0].distance - 0.03).abs() < 1e-12);
+        assert!((seen[0].normal - Vector::y()).norm() < 1e-12);
+        seen.clear();
+        walls.for_each_wall(&Point::new(0.0, 0.5, 0.0), 0.08, &mut |s| seen.push(s));
+        assert!(seen.is_empty());
+    }
+
+    #[test]
+    fn two_walls_both_hold() {
+        // A floor and a ceiling; particles thrown at either stay between them.
+        let ceiling = {
+            let s = Shape::Plane {
+                point: Point::new(0.0, 0.5, 0.0),
+                normal: -Vector::y(),
+            };
+            let spec = GridSpec::covering(
+                &Aabb::new(Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0)),
+                0.05,
+            )
+            .unwrap();
+            sample_shape(&s, spec).unwrap()
+        };
+        let walls = SdfWalls::new(
+            vec![Wall::new(floor()), Wall::new(ceiling)],
+            crate::probe::ModeName::Predictive.mode(),
+        )
+        .unwrap();
+        let mut p = vec![Point::new(0.0, 0.25, 0.0); 3];
+        let mut v = vec![
+            Vector::new(0.0, -3.0, 0.0),
+            Vector::new(0.0, 3.0, 0.0),
+            Vector::new(1.0, 0.0, 0.0),
+        ];
+        let r = walls.advance(&mut p, &mut v, 0.1).unwrap();
+        assert_eq!(r.hits, 2);
+        assert!((p[0].y - 0.05).abs() < 1e-9, "{}", p[0].y);
+        assert!((p[1].y - 0.45).abs() < 1e-9, "{}", p[1].y);
+        assert!((p[2] - Point::new(0.1, 0.25, 0.0)).norm() < 1e-12);
+        assert_eq!(v[0], Vector::new(0.0, 3.0, 0.0));
+    }
+}

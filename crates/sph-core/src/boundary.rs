@@ -1,0 +1,106 @@
+//! What the fluid needs from its walls: distances for the wall density term, and a
+//! collision pass that moves particles over a step without crossing a wall.
+//!
+//! The solver knows nothing of distance fields or collision modes; a composing crate
+//! implements [`Boundary`] over them (Thinwall's `harness` does it with `collide-core`
+//! bodies and any `CollisionMode`). [`NoBoundary`] is the empty scene.
+
+use crate::error::BoundaryError;
+use crate::math::{Point, Real, Vector};
+
+/// One wall near a particle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallSample {
+    /// Distance from the particle to the wall's surface, metres: positive on the fluid
+    /// side, negative inside a solid.
+    pub distance: Real,
+    /// Unit normal of the surface, pointing into the fluid (towards larger `distance`).
+    pub normal: Vector,
+}
+
+/// Counts of one collision pass over all walls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BoundaryReport {
+    /// Particles tested against some wall (summed over walls).
+    pub tested: usize,
+    /// Tested particles that were skipped as unable to reach the wall this step.
+    pub culled: usize,
+    /// Particles with at least one contact.
+    pub hits: usize,
+    /// Contacts handled, counting every bounce.
+    pub contacts: usize,
+    /// Particles that started the step inside a wall (then projected out).
+    pub started_inside: usize,
+}
+
+impl BoundaryReport {
+    /// Adds another pass's counts.
+    pub fn merge(&mut self, o: &BoundaryReport) {
+        self.tested += o.tested;
+        self.culled += o.culled;
+        self.hits += o.hits;
+        self.contacts += o.contacts;
+        self.started_inside += o.started_inside;
+    }
+}
+
+/// The walls of a scene, as the solver sees them.
+pub trait Boundary: Send + Sync {
+    /// Whether there are no walls, so the solver can skip every wall term.
+    fn is_empty(&self) -> bool;
+
+    /// Calls `f` for each wall whose surface may lie within `reach` metres of `p`.
+    /// Walls farther away may be reported too; the wall term vanishes there.
+    fn for_each_wall(&self, p: &Point, reach: Real, f: &mut dyn FnMut(WallSample));
+
+    /// Moves every particle from `positions` with `velocities` over `dt` seconds and
+    /// resolves its contacts with the walls: on return both arrays hold the end-of-step
+    /// state. A particle with no contact ends at `p + v dt`.
+    ///
+    /// # Errors
+    /// Whatever the walls refuse (a step or thickness the collision mode cannot handle).
+    fn advance(
+        &self,
+        positions: &mut [Point],
+        velocities: &mut [Vector],
+        dt: Real,
+    ) -> Result<BoundaryReport, BoundaryError>;
+
+    /// Projects particles that lie inside a wall out onto its surface; returns how many
+    /// moved. Run once before the first step so no particle starts inside.
+    ///
+    /// # Errors
+    /// Whatever the walls refuse.
+    fn project_out(&self, positions: &mut [Point]) -> Result<usize, BoundaryError>;
+}
+
+/// No walls: particles move freely.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoBoundary;
+
+impl Boundary for NoBoundary {
+    fn is_empty(&self) -> bool {
+        true
+    }
+
+    fn for_each_wall(&self, _p: &Point, _reach: Real, _f: &mut dyn FnMut(WallSample)) {}
+
+    fn advance(
+        &self,
+        positions: &mut [Point],
+        velocities: &mut [Vector],
+        dt: Real,
+    ) -> Result<BoundaryReport, BoundaryError> {
+        use rayon::prelude::*;
+        positions
+            .par_iter_mut()
+            .zip(velocities.par_iter())
+            .with_min_len(4096)
+            .for_each(|(p, v)| *p += v * dt);
+        Ok(BoundaryReport::default())
+    }
+
+    fn project_out(&self, _positions: &mut [Point]) -> Result<usize, BoundaryError> {
+        Ok(0)
+    }
+}

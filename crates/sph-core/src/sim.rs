@@ -1,0 +1,677 @@
+//! The step driver: emit, sort, find neighbours, compute densities and wall terms, let the
+//! solver set velocities, move through the boundary, check for blow-up.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::boundary::{Boundary, BoundaryReport, NoBoundary};
+use crate::error::{BlowUpReason, Result, SphError, positive};
+use crate::fluid::{Fluid, FluidParams};
+use crate::kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, lattice_sum};
+use crate::math::{Bounds, Point, Real, Vector};
+use crate::neighbour::{NeighbourGrid, permute};
+use crate::solver::{Solver, SolverContext, SolverStats};
+use crate::source::{Emitter, EmitterState, block};
+use crate::wall::WallTable;
+
+/// Particles per chunk in reductions, so sums do not depend on the thread count.
+const REDUCE_CHUNK: usize = 4096;
+
+/// How the step length is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStep {
+    /// Every step is `dt` seconds.
+    Fixed(Real),
+    /// `dt = number * spacing / max speed`, clamped to `[min, max]` seconds and to the
+    /// solver's stability bound.
+    Cfl {
+        /// The CFL number (0.4 is conservative for explicit solvers).
+        number: Real,
+        /// The smallest step, seconds.
+        min: Real,
+        /// The largest step, seconds.
+        max: Real,
+    },
+}
+
+/// When a run counts as blown up.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Limits {
+    /// The largest speed, m/s; `None` takes the solver's speed of sound (flow at Mach 1
+    /// is outside what a weakly compressible solver represents), or 100 m/s without one.
+    pub max_speed: Option<Real>,
+    /// The largest mean compression `mean(max(rho - rho0, 0)) / rho0` (0.3 is 30%).
+    pub max_density_error: Real,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_speed: None,
+            max_density_error: 0.3,
+        }
+    }
+}
+
+/// A simulation's fixed settings.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimulationConfig {
+    /// The fluid's material and spacing.
+    pub fluid: FluidParams,
+    /// Gravity, m/s².
+    pub gravity: Vector,
+    /// The step policy.
+    pub time_step: TimeStep,
+    /// The region particles live in, metres; particles that leave it are removed and
+    /// counted as escaped.
+    pub domain: Bounds,
+    /// Blow-up bounds.
+    pub limits: Limits,
+    /// The most particles the run may hold (a memory bound checked before allocating).
+    pub max_particles: u64,
+}
+
+impl SimulationConfig {
+    /// A configuration with default fluid, gravity -9.81 m/s² along y, a fixed step and
+    /// default limits.
+    pub fn new(domain: Bounds, dt: Real) -> Self {
+        Self {
+            fluid: FluidParams::default(),
+            gravity: Vector::new(0.0, -9.81, 0.0),
+            time_step: TimeStep::Fixed(dt),
+            domain,
+            limits: Limits::default(),
+            max_particles: 50_000_000,
+        }
+    }
+}
+
+/// Wall-clock seconds spent in each phase of a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepTimings {
+    /// Sorting and neighbour lists.
+    pub neighbours: Real,
+    /// Densities and wall terms.
+    pub density: Real,
+    /// The solver's velocity update (forces and pressure solves).
+    pub forces: Real,
+    /// The collision pass, which also integrates positions.
+    pub collision: Real,
+    /// Emission, removal and checks.
+    pub other: Real,
+}
+
+impl StepTimings {
+    /// Adds another step's timings.
+    pub fn add(&mut self, o: &StepTimings) {
+        self.neighbours += o.neighbours;
+        self.density += o.density;
+        self.forces += o.forces;
+        self.collision += o.collision;
+        self.other += o.other;
+    }
+
+    /// The total, seconds.
+    pub fn total(&self) -> Real {
+        self.neighbours + self.density + self.forces + self.collision + self.other
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepReport {
+    /// Steps taken, this one included.
+    pub step: u64,
+    /// Simulated time at the end of the step, seconds.
+    pub time: Real,
+    /// The step's length, seconds.
+    pub dt: Real,
+    /// The step's CFL number: max speed * dt / spacing.
+    pub cfl: Real,
+    /// Particles at the end of the step.
+    pub particles: usize,
+    /// Particles emitted this step.
+    pub emitted: usize,
+    /// Particles removed this step for leaving the domain.
+    pub escaped: usize,
+    /// Particles projected out of walls before the first step (first step only).
+    pub projected: usize,
+    /// Mean relative compression at the start of the step: `mean(max(rho - rho0, 0))/rho0`.
+    pub density_error: Real,
+    /// Largest relative compression at the start of the step.
+    pub max_density_error: Real,
+    /// Largest speed after the velocity update, m/s.
+    pub max_speed: Real,
+    /// The solver's statistics.
+    pub solver: SolverStats,
+    /// The collision pass's counts.
+    pub boundary: BoundaryReport,
+    /// Where the time went.
+    pub timings: StepTimings,
+}
+
+/// A fluid, a solver and walls, advanced step by step.
+pub struct Simulation {
+    config: SimulationConfig,
+    fluid: Fluid,
+    solver: Box<dyn Solver>,
+    boundary: Box<dyn Boundary>,
+    emitters: Vec<EmitterState>,
+    grid: NeighbourGrid,
+    wall: WallTable,
+    wall_pressure: WallTable,
+    density_kernel: DensityKernel,
+    wall_volume: Vec<Real>,
+    wall_gradient: Vec<Vector>,
+    time: Real,
+    steps: u64,
+    prepared: bool,
+    scratch: Vec<Point>,
+}
+
+impl Simulation {
+    /// A simulation without particles.
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] for a bad configuration, [`SphError::TooLarge`] for
+    /// a domain whose neighbour grid would not fit.
+    pub fn new(
+        config: SimulationConfig,
+        solver: Box<dyn Solver>,
+        boundary: Box<dyn Boundary>,
+    ) -> Result<Self> {
+        config.fluid.validate()?;
+        if !config.gravity.iter().all(|c| c.is_finite()) {
+            return Err(SphError::InvalidParameter {
+                name: "gravity",
+                value: Real::NAN,
+                reason: "must be finite",
+            });
+        }
+        match config.time_step {
+            TimeStep::Fixed(dt) => {
+                positive("dt", dt)?;
+            }
+            TimeStep::Cfl { number, min, max } => {
+                positive("cfl number", number)?;
+                positive("min dt", min)?;
+                positive("max dt", max)?;
+                if max < min {
+                    return Err(SphError::InvalidParameter {
+                        name: "max dt",
+                        value: max,
+                        reason: "must not be below min dt",
+                    });
+                }
+            }
+        }
+        positive("max_density_error", config.limits.max_density_error)?;
+        if let Some(s) = config.limits.max_speed {
+            positive("max_speed", s)?;
+        }
+        let h = config.fluid.support();
+        let grid = NeighbourGrid::new(&config.domain, h)?;
+        let density_kernel = solver.density_kernel();
+        let s = config.fluid.spacing;
+        let table = |k: DensityKernel| match k {
+            DensityKernel::Poly6 => WallTable::new(&Poly6::new(h), s),
+            DensityKernel::CubicSpline => WallTable::new(&CubicSpline::new(h), s),
+            DensityKernel::Spiky => WallTable::new(&Spiky::new(h), s),
+        };
+        let wall = table(density_kernel);
+        let wall_pressure = table(solver.pressure_kernel());
+        Ok(Self {
+            config,
+            fluid: Fluid::new(),
+            solver,
+            boundary,
+            emitters: Vec::new(),
+            grid,
+            wall,
+            wall_pressure,
+            density_kernel,
+            wall_volume: Vec::new(),
+            wall_gradient: Vec::new(),
+            time: 0.0,
+            steps: 0,
+            prepared: false,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// A simulation with no walls.
+    ///
+    /// # Errors
+    /// As [`Simulation::new`].
+    pub fn without_walls(config: SimulationConfig, solver: Box<dyn Solver>) -> Result<Self> {
+        Self::new(config, solver, Box::new(NoBoundary))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimulationConfig {
+        &self.config
+    }
+
+    /// The particles (in the neighbour grid's order after the first step).
+    pub fn fluid(&self) -> &Fluid {
+        &self.fluid
+    }
+
+    /// The solver's name.
+    pub fn solver_name(&self) -> &'static str {
+        self.solver.name()
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The speed bound of blow-up detection, m/s.
+    pub fn speed_bound(&self) -> Real {
+        self.config
+            .limits
+            .max_speed
+            .or(self.solver.sound_speed())
+            .unwrap_or(100.0)
+    }
+
+    fn check_capacity(&self, more: usize) -> Result<()> {
+        let total = self.fluid.len() as u64 + more as u64;
+        if total > self.config.max_particles {
+            return Err(SphError::TooLarge {
+                what: "particles",
+                requested: total,
+                limit: self.config.max_particles,
+            });
+        }
+        Ok(())
+    }
+
+    /// Adds particles at rest spacing filling `bounds`, all with `velocity` (m/s); returns
+    /// how many.
+    ///
+    /// # Errors
+    /// As [`block`] and [`Fluid::add`], or [`SphError::TooLarge`] beyond `max_particles`.
+    pub fn add_block(&mut self, bounds: &Bounds, velocity: Vector) -> Result<usize> {
+        let room = self.config.max_particles.saturating_sub(self.fluid.len() as u64);
+        let points = block(bounds, self.config.fluid.spacing, room)?;
+        self.add_particles(&points, velocity)
+    }
+
+    /// Adds particles at `positions`, all with `velocity` (m/s); returns how many.
+    ///
+    /// # Errors
+    /// As [`Fluid::add`], or [`SphError::TooLarge`] beyond `max_particles`.
+    pub fn add_particles(&mut self, positions: &[Point], velocity: Vector) -> Result<usize> {
+        self.check_capacity(positions.len())?;
+        self.fluid.add(positions, velocity)?;
+        Ok(positions.len())
+    }
+
+    /// Adds a nozzle.
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] for a bad emitter.
+    pub fn add_emitter(&mut self, emitter: Emitter) -> Result<()> {
+        self.emitters
+            .push(EmitterState::new(emitter, self.config.fluid.spacing)?);
+        Ok(())
+    }
+
+    /// Projects particles that start inside a wall out of it; returns how many moved.
+    /// [`step`](Self::step) runs it before the first step; later calls do nothing.
+    ///
+    /// # Errors
+    /// [`SphError::Boundary`] when the walls refuse.
+    pub fn prepare(&mut self) -> Result<usize> {
+        if self.prepared {
+            return Ok(0);
+        }
+        self.prepared = true;
+        self.boundary
+            .project_out(&mut self.fluid.positions)
+            .map_err(SphError::Boundary)
+    }
+
+    fn next_dt(&self, max_speed: Real) -> Real {
+        match self.config.time_step {
+            TimeStep::Fixed(dt) => dt,
+            TimeStep::Cfl { number, min, max } => {
+                let s = self.config.fluid.spacing;
+                let cfl = if max_speed > 0.0 {
+                    number * s / max_speed
+                } else {
+                    max
+                };
+                let stable = self.solver.max_time_step(&self.config.fluid, max_speed);
+                cfl.min(stable).clamp(min, max)
+            }
+        }
+    }
+
+    /// Advances one step.
+    ///
+    /// # Errors
+    /// [`SphError::BlowUp`] naming the step, the particle and the CFL number; a solver's
+    /// or the boundary's error. After an error the state is not advanced further.
+    pub fn step(&mut self) -> Result<StepReport> {
+        let mut report = StepReport {
+            projected: if self.prepared { 0 } else { self.prepare()? },
+            ..StepReport::default()
+        };
+        let t0 = Instant::now();
+        let spacing = self.config.fluid.spacing;
+        let max_speed0 = max_speed(&self.fluid.velocities).0;
+        let g_reach = self.config.gravity.norm();
+        // The speed the step may reach, so the CFL step accounts for this step's gravity.
+        let dt = self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0));
+
+        self.emit(dt)?;
+        report.emitted = self.scratch.len();
+        let n = self.fluid.len();
+        let t_sort = Instant::now();
+        report.timings.other += (t_sort - t0).as_secs_f64();
+        if n == 0 {
+            self.time += dt;
+            self.steps += 1;
+            report.step = self.steps;
+            report.time = self.time;
+            report.dt = dt;
+            return Ok(report);
+        }
+
+        // Sort by cell and build the lists.
+        let order = self.grid.sort(&self.fluid.positions)?.to_vec();
+        permute(&mut self.fluid.positions, &order);
+        permute(&mut self.fluid.velocities, &order);
+        permute(&mut self.fluid.ids, &order);
+        self.solver.reorder(&order);
+        self.grid.build_lists(&self.fluid.positions);
+        let t_density = Instant::now();
+        report.timings.neighbours = (t_density - t_sort).as_secs_f64();
+
+        self.compute_walls();
+        self.compute_densities();
+        let (err, max_err, densest) = self.density_error();
+        report.density_error = err;
+        report.max_density_error = max_err;
+        let t_forces = Instant::now();
+        report.timings.density = (t_forces - t_density).as_secs_f64();
+        if err > self.config.limits.max_density_error {
+            return Err(self.blow_up(
+                dt,
+                max_speed0 * dt / spacing,
+                densest,
+                BlowUpReason::DensityError {
+                    error: err,
+                    bound: self.config.limits.max_density_error,
+                },
+            ));
+        }
+
+        let stats = self.solver.update_velocities(SolverContext {
+            params: &self.config.fluid,
+            gravity: self.config.gravity,
+            dt,
+            step: self.steps,
+            positions: &self.fluid.positions,
+            velocities: &mut self.fluid.velocities,
+            densities: &self.fluid.densities,
+            wall_volume: &self.wall_volume,
+            wall_gradient: &self.wall_gradient,
+            neighbours: &self.grid,
+        })?;
+        report.solver = stats;
+        let (vmax, fastest, non_finite) = max_speed(&self.fluid.velocities);
+        report.max_speed = vmax;
+        report.cfl = vmax * dt / spacing;
+        self.check_speed(dt, report.cfl, vmax, fastest, non_finite)?;
+        let t_collide = Instant::now();
+        report.timings.forces = (t_collide - t_forces).as_secs_f64();
+
+        report.boundary = self
+            .boundary
+            .advance(&mut self.fluid.positions, &mut self.fluid.velocities, dt)
+            .map_err(SphError::Boundary)?;
+        let t_after = Instant::now();
+        report.timings.collision = (t_after - t_collide).as_secs_f64();
+
+        if let Some(i) = self
+            .fluid
+            .positions
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(self.blow_up(dt, report.cfl, i, BlowUpReason::NonFinite));
+        }
+        let (vmax, fastest, non_finite) = max_speed(&self.fluid.velocities);
+        self.check_speed(dt, report.cfl, vmax, fastest, non_finite)?;
+        report.escaped = self.remove_escaped();
+        self.time += dt;
+        self.steps += 1;
+        report.step = self.steps;
+        report.time = self.time;
+        report.dt = dt;
+        report.particles = self.fluid.len();
+        report.timings.other += t_after.elapsed().as_secs_f64();
+        Ok(report)
+    }
+
+    /// Steps until the simulated time reaches `t_end` seconds, calling `observe` after each
+    /// step; returns the number of steps.
+    ///
+    /// # Errors
+    /// The first step's error, or `observe`'s.
+    pub fn run_until(
+        &mut self,
+        t_end: Real,
+        mut observe: impl FnMut(&Self, &StepReport) -> Result<()>,
+    ) -> Result<u64> {
+        let start = self.steps;
+        // A relative slack so a run to 1 s in steps of 1e-3 does not take a 1001st step.
+        while self.time < t_end * (1.0 - 1e-12) {
+            let r = self.step()?;
+            observe(self, &r)?;
+        }
+        Ok(self.steps - start)
+    }
+
+    fn emit(&mut self, dt: Real) -> Result<()> {
+        self.scratch.clear();
+        let s = self.config.fluid.spacing;
+        for k in 0..self.emitters.len() {
+            let before = self.scratch.len();
+            let velocity = self.emitters[k].emit(self.time, dt, s, &mut self.scratch);
+            if self.scratch.len() > before {
+                self.check_capacity(self.scratch.len())?;
+                let new = self.scratch.split_off(before);
+                self.fluid.add(&new, velocity)?;
+                self.scratch.extend_from_slice(&new);
+            }
+        }
+        Ok(())
+    }
+
+    fn compute_walls(&mut self) {
+        let n = self.fluid.len();
+        if self.boundary.is_empty() {
+            self.wall_volume.clear();
+            self.wall_gradient.clear();
+            return;
+        }
+        self.wall_volume.resize(n, 0.0);
+        self.wall_gradient.resize(n, Vector::zeros());
+        let h = self.config.fluid.support();
+        let boundary = &*self.boundary;
+        let wall = &self.wall;
+        let wall_pressure = &self.wall_pressure;
+        self.wall_volume
+            .par_iter_mut()
+            .zip(self.wall_gradient.par_iter_mut())
+            .zip(self.fluid.positions.par_iter())
+            .with_min_len(512)
+            .for_each(|((z, g), p)| {
+                let mut zs = 0.0;
+                let mut gs = Vector::zeros();
+                boundary.for_each_wall(p, h, &mut |w| {
+                    zs += wall.sample(w.distance).0;
+                    gs -= w.normal * wall_pressure.sample(w.distance).1;
+                });
+                *z = zs;
+                *g = gs;
+            });
+    }
+
+    fn compute_densities(&mut self) {
+        let h = self.config.fluid.support();
+        match self.density_kernel {
+            DensityKernel::Poly6 => self.densities_with(Poly6::new(h)),
+            DensityKernel::CubicSpline => self.densities_with(CubicSpline::new(h)),
+            DensityKernel::Spiky => self.densities_with(Spiky::new(h)),
+        }
+    }
+
+    fn densities_with<K: Kernel>(&mut self, kernel: K) {
+        let n = self.fluid.len();
+        // Calibrated so that the rest lattice has the rest density exactly.
+        let m = self.config.fluid.mass() / lattice_sum(&kernel, self.config.fluid.spacing);
+        let rho0 = self.config.fluid.rest_density;
+        let w0 = kernel.value(0.0);
+        let x = &self.fluid.positions;
+        let grid = &self.grid;
+        let wall = &self.wall_volume;
+        self.fluid.densities.resize(n, 0.0);
+        self.fluid
+            .densities
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, rho)| {
+                let xi = x[i];
+                let mut s = w0;
+                for &j in grid.neighbours(i) {
+                    s += kernel.value_r2((xi - x[j as usize]).norm_squared());
+                }
+                *rho = m * s + if wall.is_empty() { 0.0 } else { rho0 * wall[i] };
+            });
+    }
+
+    /// (mean compression, largest compression, index of the densest particle).
+    fn density_error(&self) -> (Real, Real, usize) {
+        let rho0 = self.config.fluid.rest_density;
+        let parts: Vec<(Real, Real, usize)> = self
+            .fluid
+            .densities
+            .par_chunks(REDUCE_CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut sum = 0.0;
+                let mut best = (Real::NEG_INFINITY, 0);
+                for (k, &rho) in chunk.iter().enumerate() {
+                    let e = (rho - rho0) / rho0;
+                    sum += e.max(0.0);
+                    if e > best.0 {
+                        best = (e, c * REDUCE_CHUNK + k);
+                    }
+                }
+                (sum, best.0, best.1)
+            })
+            .collect();
+        let mut sum = 0.0;
+        let mut best = (Real::NEG_INFINITY, 0);
+        for (s, e, i) in parts {
+            sum += s;
+            if e > best.0 {
+                best = (e, i);
+            }
+        }
+        let n = self.fluid.len().max(1) as Real;
+        (sum / n, best.0.max(0.0), best.1)
+    }
+
+    fn check_speed(
+        &self,
+        dt: Real,
+        cfl: Real,
+        vmax: Real,
+        fastest: usize,
+        non_finite: Option<usize>,
+    ) -> Result<()> {
+        if let Some(i) = non_finite {
+            return Err(self.blow_up(dt, cfl, i, BlowUpReason::NonFinite));
+        }
+        let bound = self.speed_bound();
+        if vmax > bound {
+            return Err(self.blow_up(dt, cfl, fastest, BlowUpReason::Speed { speed: vmax, bound }));
+        }
+        Ok(())
+    }
+
+    fn blow_up(&self, dt: Real, cfl: Real, index: usize, reason: BlowUpReason) -> SphError {
+        SphError::BlowUp {
+            step: self.steps,
+            time: self.time,
+            dt,
+            cfl,
+            particle: self.fluid.ids.get(index).copied().unwrap_or(u32::MAX),
+            reason,
+        }
+    }
+
+    fn remove_escaped(&mut self) -> usize {
+        let domain = self.config.domain;
+        let keep: Vec<bool> = self
+            .fluid
+            .positions
+            .par_iter()
+            .with_min_len(4096)
+            .map(|p| domain.contains(p))
+            .collect();
+        let gone = keep.iter().filter(|&&k| !k).count();
+        if gone > 0 {
+            self.fluid.retain(&keep);
+            self.solver.retain(&keep);
+        }
+        gone
+    }
+}
+
+/// (largest speed, its index, first index with a non-finite velocity).
+fn max_speed(v: &[Vector]) -> (Real, usize, Option<usize>) {
+    let parts: Vec<(Real, usize, Option<usize>)> = v
+        .par_chunks(REDUCE_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut best = (0.0, 0, None);
+            for (k, u) in chunk.iter().enumerate() {
+                let s2 = u.norm_squared();
+                if !s2.is_finite() {
+                    best.2.get_or_insert(c * REDUCE_CHUNK + k);
+                } else if s2 > best.0 {
+                    best.0 = s2;
+                    best.1 = c * REDUCE_CHUNK + k;
+                }
+            }
+            best
+        })
+        .collect();
+    let mut best = (0.0, 0, None);
+    for (s2, i, bad) in parts {
+        if best.2.is_none() {
+            best.2 = bad;
+        }
+        if s2 > best.0 {
+            best.0 = s2;
+            best.1 = i;
+        }
+    }
+    (Real::sqrt(best.0), best.1, best.2)
+}

@@ -1,0 +1,395 @@
+//! The fluid solver through its public API: dam breaks that stay bounded, blow-ups that
+//! are named, particles that start inside walls, wall density, sources, determinism.
+
+use harness::dam_break::{DamBreak, SolverChoice};
+use harness::probe::ModeName;
+use harness::stability::{self, StabilityConfig, StabilityRun};
+use rstest::rstest;
+use sph_core::{
+    BlowUpReason, Bounds, Emitter, Limits, Muller2003Params, Point, Real, Simulation, SimulationConfig,
+    Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph, WcsphParams,
+};
+
+fn small_dam(solver: SolverChoice, dt: Real) -> DamBreak {
+    DamBreak {
+        container: Vector::new(0.64, 0.64, 0.32),
+        solver,
+        time_step: TimeStep::Fixed(dt),
+        ..DamBreak::cube(8)
+    }
+}
+
+fn muller() -> SolverChoice {
+    SolverChoice::Muller2003(Muller2003Params::default())
+}
+
+fn wcsph() -> SolverChoice {
+    SolverChoice::Wcsph(WcsphParams::default())
+}
+
+/// The largest stable step of `solver` on the stability study's dam break, as committed
+/// in `results/stability.json` (`cargo xtask stability`; kept current by
+/// `committed_stability_study_is_current`).
+fn stable_limit(solver: &SolverChoice) -> Real {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let text = std::fs::read_to_string(root.join("results/stability.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let limits = json["stable_limit"].as_array().unwrap();
+    let entry = limits.iter().find(|e| e[0] == solver.name()).unwrap();
+    entry[1].as_f64().unwrap()
+}
+
+/// The study's dam break at fractions of the stable step, up to the limit itself: it must
+/// stay in its box and settle.
+#[rstest]
+#[case::muller_eighth(muller(), 0.125)]
+#[case::muller_half(muller(), 0.5)]
+#[case::muller_limit(muller(), 1.0)]
+#[case::wcsph_eighth(wcsph(), 0.125)]
+#[case::wcsph_half(wcsph(), 0.5)]
+#[case::wcsph_limit(wcsph(), 1.0)]
+fn dam_break_stays_in_its_box(#[case] solver: SolverChoice, #[case] fraction: Real) {
+    let dt = stable_limit(&solver) * fraction;
+    let config = StabilityConfig {
+        duration: 0.6,
+        ..StabilityConfig::default()
+    };
+    let scene = config.scene(solver, dt);
+    let mut sim = scene.build().unwrap();
+    let n = sim.fluid().len();
+    let mut errors = Vec::new();
+    sim.run_until(config.duration, |_, r| {
+        assert_eq!(r.escaped, 0, "step {}", r.step);
+        errors.push(r.density_error);
+        Ok(())
+    })
+    .unwrap_or_else(|e| panic!("{} at dt {dt}: {e}", solver.name()));
+    let f = sim.fluid();
+    assert_eq!(f.len(), n);
+    let container = scene.container_bounds();
+    assert!(
+        f.positions.iter().all(|p| container.contains(p)),
+        "a particle left the box"
+    );
+    // Settling: the mean compression over the last tenth of the run stays below 1%.
+    let tail = &errors[errors.len() * 9 / 10..];
+    let mean = tail.iter().sum::<Real>() / tail.len() as Real;
+    assert!(
+        mean < 0.01,
+        "{}: mean density error {:.3}% at dt {dt}",
+        solver.name(),
+        mean * 100.0
+    );
+}
+
+/// The committed stability study is what `cargo xtask stability` gives now: the runs at
+/// each solver's limit and at the first step beyond it reproduce bitwise, and the docs
+/// quote the committed table.
+#[test]
+fn committed_stability_study_is_current() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let read = |p: &str| std::fs::read_to_string(root.join(p)).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&read("results/stability.json")).unwrap();
+    let config = StabilityConfig::default();
+    assert_eq!(
+        json["config"],
+        serde_json::to_value(&config).unwrap(),
+        "run `cargo xtask stability`"
+    );
+    let runs: Vec<StabilityRun> = serde_json::from_value(json["runs"].clone()).unwrap();
+    for solver in &config.solvers {
+        let limit = stable_limit(solver);
+        let next = config.steps.iter().copied().find(|&dt| dt > limit);
+        for dt in std::iter::once(limit).chain(next) {
+            let committed = runs
+                .iter()
+                .find(|r| r.solver == solver.name() && r.dt == dt)
+                .unwrap();
+            let now = stability::run_one(&config, *solver, dt).unwrap();
+            assert_eq!(&now, committed, "run `cargo xtask stability`");
+        }
+    }
+    let md = read("results/stability.md");
+    assert!(
+        read("docs/results.md").contains(md.trim_end()),
+        "run `cargo xtask stability`"
+    );
+}
+
+#[rstest]
+#[case::muller(muller())]
+#[case::wcsph(wcsph())]
+fn a_step_far_beyond_the_limit_is_a_named_blow_up(#[case] solver: SolverChoice) {
+    let mut sim = small_dam(solver, 2e-2).build().unwrap();
+    let err = sim.run_until(1.0, |_, _| Ok(())).unwrap_err();
+    let SphError::BlowUp {
+        step,
+        cfl,
+        particle,
+        reason,
+        ..
+    } = err
+    else {
+        panic!("expected a blow-up, got {err}");
+    };
+    assert!(step < 50, "detected late, at step {step}");
+    assert!(cfl > 0.0);
+    assert!(sim.fluid().ids.contains(&particle) || particle < 512);
+    assert!(matches!(
+        reason,
+        BlowUpReason::Speed { .. } | BlowUpReason::DensityError { .. }
+    ));
+    let msg = err.to_string();
+    assert!(
+        msg.contains(&format!("step {step}")) && msg.contains(&format!("particle {particle}")),
+        "{msg}"
+    );
+    assert!(msg.contains("CFL"), "{msg}");
+}
+
+#[test]
+fn a_density_error_beyond_its_bound_stops_the_run() {
+    let mut scene = small_dam(wcsph(), 5e-4);
+    scene.limits = Limits {
+        max_density_error: 1e-9,
+        ..Limits::default()
+    };
+    let err = scene.build().unwrap().run_until(1.0, |_, _| Ok(())).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SphError::BlowUp {
+                reason: BlowUpReason::DensityError { .. },
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+/// A solver that writes a NaN into one particle's velocity: the driver must name it.
+struct Poison(u32);
+
+impl Solver for Poison {
+    fn name(&self) -> &'static str {
+        "poison"
+    }
+    fn density_kernel(&self) -> sph_core::DensityKernel {
+        sph_core::DensityKernel::CubicSpline
+    }
+    fn sound_speed(&self) -> Option<Real> {
+        None
+    }
+    fn max_time_step(&self, _: &sph_core::FluidParams, _: Real) -> Real {
+        Real::INFINITY
+    }
+    fn update_velocities(&mut self, ctx: SolverContext<'_>) -> sph_core::Result<SolverStats> {
+        if ctx.step == 3 {
+            ctx.velocities[self.0 as usize].y = Real::NAN;
+        }
+        Ok(SolverStats::default())
+    }
+}
+
+#[test]
+fn a_nan_is_reported_with_its_step_and_particle() {
+    let domain = Bounds::new(Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0));
+    let mut sim =
+        Simulation::without_walls(SimulationConfig::new(domain, 1e-3), Box::new(Poison(5))).unwrap();
+    sim.add_block(
+        &Bounds::new(Point::origin(), Point::new(0.2, 0.2, 0.2)),
+        Vector::zeros(),
+    )
+    .unwrap();
+    let err = sim.run_until(1.0, |_, _| Ok(())).unwrap_err();
+    let SphError::BlowUp {
+        step,
+        particle,
+        reason,
+        ..
+    } = &err
+    else {
+        panic!("{err}")
+    };
+    assert_eq!((*step, *reason), (3, BlowUpReason::NonFinite));
+    // The sorted slot 5 holds some particle; the error names its stable id.
+    assert!(*particle < 125, "{err}");
+    assert_eq!(sim.steps(), 3, "the failed step is not counted");
+}
+
+#[test]
+fn particles_that_start_inside_a_wall_are_projected_and_counted() {
+    let scene = small_dam(wcsph(), 5e-4);
+    let mut sim = scene.build().unwrap();
+    // Three particles below the floor and beyond the far wall.
+    let outside = [
+        Point::new(0.3, -0.05, 0.1),
+        Point::new(0.32, -0.1, 0.1),
+        Point::new(0.7, 0.3, 0.1),
+    ];
+    sim.add_particles(&outside, Vector::zeros()).unwrap();
+    let r = sim.step().unwrap();
+    assert_eq!(r.projected, 3);
+    let container = scene.container_bounds();
+    assert!(sim.fluid().positions.iter().all(|p| container.contains(p)));
+    assert_eq!(sim.step().unwrap().projected, 0);
+}
+
+#[rstest]
+#[case::muller(muller())]
+#[case::wcsph(wcsph())]
+fn fluid_resting_on_the_floor_has_rest_density_at_the_wall(#[case] solver: SolverChoice) {
+    // A layer that fills the box's floor: after settling, the particles touching the floor
+    // must be neither deficient (no wall term) nor packed (wall term counted twice).
+    let mut scene = small_dam(solver, 5e-4);
+    scene.container = Vector::new(0.32, 0.64, 0.32);
+    let mut sim = scene.build().unwrap();
+    sim.run_until(0.5, |_, _| Ok(())).unwrap();
+    let f = sim.fluid();
+    let rho0 = 1000.0;
+    let layer = |lo: Real, hi: Real| {
+        // Away from the side walls, whose corners the distance field sees only in part.
+        let picked: Vec<Real> = (0..f.len())
+            .filter(|&i| {
+                let p = f.positions[i];
+                p.y >= lo && p.y < hi && (0.08..0.24).contains(&p.x) && (0.08..0.24).contains(&p.z)
+            })
+            .map(|i| f.densities[i])
+            .collect();
+        assert!(!picked.is_empty());
+        picked.iter().sum::<Real>() / picked.len() as Real
+    };
+    let floor = layer(0.0, 0.04);
+    let bulk = layer(0.1, 0.2);
+    assert!(
+        (floor / rho0 - 1.0).abs() < 0.03,
+        "{}: floor layer {floor:.1} kg/m³",
+        solver.name()
+    );
+    assert!(
+        (floor / bulk - 1.0).abs() < 0.03,
+        "{}: floor {floor:.1} vs bulk {bulk:.1}",
+        solver.name()
+    );
+}
+
+#[test]
+fn an_emitter_pours_at_its_rate() {
+    let domain = Bounds::new(Point::new(-1.0, -2.0, -1.0), Point::new(1.0, 1.0, 1.0));
+    let mut config = SimulationConfig::new(domain, 1e-3);
+    config.gravity = Vector::zeros();
+    let mut sim =
+        Simulation::without_walls(config, Box::new(Wcsph::new(WcsphParams::default()).unwrap())).unwrap();
+    let nozzle = Emitter {
+        center: Point::new(0.0, 0.5, 0.0),
+        direction: -Vector::y(),
+        radius: 0.1,
+        speed: 1.0,
+        start: 0.0,
+        stop: 0.2,
+    };
+    sim.add_emitter(nozzle).unwrap();
+    let mut emitted = 0;
+    sim.run_until(0.3, |_, r| {
+        emitted += r.emitted;
+        Ok(())
+    })
+    .unwrap();
+    let expected = nozzle.rate(0.04) * 0.2;
+    assert!(
+        (emitted as Real - expected).abs() <= nozzle.disc_size(0.04) as Real,
+        "{emitted} vs {expected}"
+    );
+    assert_eq!(sim.fluid().len(), emitted);
+    // The jet moves down at its speed, give or take its own pressure.
+    let f = sim.fluid();
+    let mean_vy = f.velocities.iter().map(|v| v.y).sum::<Real>() / f.len() as Real;
+    assert!((mean_vy + 1.0).abs() < 0.2, "{mean_vy}");
+}
+
+#[test]
+fn a_step_without_fluid_does_nothing_and_bad_settings_are_refused() {
+    let domain = Bounds::new(Point::origin(), Point::new(1.0, 1.0, 1.0));
+    let solver = || Box::new(Wcsph::new(WcsphParams::default()).unwrap());
+    let mut sim = Simulation::without_walls(SimulationConfig::new(domain, 1e-3), solver()).unwrap();
+    let r = sim.step().unwrap();
+    assert_eq!(
+        (r.particles, r.timings.neighbours, r.timings.forces),
+        (0, 0.0, 0.0)
+    );
+    assert!(Simulation::without_walls(SimulationConfig::new(domain, -1.0), solver()).is_err());
+    assert!(Simulation::without_walls(SimulationConfig::new(domain, Real::NAN), solver()).is_err());
+    let huge = Bounds::new(Point::origin(), Point::new(1e4, 1e4, 1e4));
+    assert!(matches!(
+        Simulation::without_walls(SimulationConfig::new(huge, 1e-3), solver()),
+        Err(SphError::TooLarge { .. })
+    ));
+    let mut config = SimulationConfig::new(domain, 1e-3);
+    config.max_particles = 100;
+    let mut sim = Simulation::without_walls(config, solver()).unwrap();
+    let err = sim.add_block(&domain, Vector::zeros()).unwrap_err();
+    assert!(err.to_string().contains("exceeds the limit of 100"), "{err}");
+    assert!(
+        Wcsph::new(WcsphParams {
+            sound_speed: 0.0,
+            ..WcsphParams::default()
+        })
+        .is_err()
+    );
+    assert!(
+        sph_core::Muller2003::new(Muller2003Params {
+            viscosity: -1.0,
+            ..Muller2003Params::default()
+        })
+        .is_err()
+    );
+}
+
+#[test]
+fn adaptive_steps_follow_the_cfl_number() {
+    let mut scene = small_dam(wcsph(), 1e-3);
+    scene.time_step = TimeStep::Cfl {
+        number: 0.4,
+        min: 1e-6,
+        max: 5e-3,
+    };
+    let mut sim = scene.build().unwrap();
+    sim.run_until(0.3, |_, r| {
+        // The acoustic bound of WCSPH is tighter than the CFL bound here.
+        assert!(r.dt <= 0.4 * 0.08 / 40.0 + 1e-15, "dt {}", r.dt);
+        assert!(r.cfl <= 0.4 + 1e-9, "cfl {}", r.cfl);
+        Ok(())
+    })
+    .unwrap();
+}
+
+fn final_state(threads: usize, mode: ModeName) -> Vec<(u32, [u64; 6])> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut scene = small_dam(wcsph(), 5e-4);
+        scene.mode = mode;
+        let mut sim = scene.build().unwrap();
+        sim.run_until(0.05, |_, _| Ok(())).unwrap();
+        let f = sim.fluid();
+        let mut out: Vec<(u32, [u64; 6])> = (0..f.len())
+            .map(|i| {
+                let (p, v) = (f.positions[i], f.velocities[i]);
+                (f.ids[i], [p.x, p.y, p.z, v.x, v.y, v.z].map(f64::to_bits))
+            })
+            .collect();
+        out.sort_unstable_by_key(|e| e.0);
+        out
+    })
+}
+
+#[rstest]
+#[case(ModeName::Predictive)]
+#[case(ModeName::Penetration)]
+fn runs_are_bitwise_reproducible_for_any_thread_count(#[case] mode: ModeName) {
+    let one = final_state(1, mode);
+    assert_eq!(one, final_state(2, mode), "1 vs 2 threads");
+    assert_eq!(one, final_state(2, mode), "the same run twice");
+}
