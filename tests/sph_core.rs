@@ -6,8 +6,8 @@ use harness::probe::ModeName;
 use harness::stability::{self, StabilityConfig, StabilityRun};
 use rstest::rstest;
 use sph_core::{
-    BlowUpReason, Bounds, Emitter, Limits, Muller2003Params, Point, Real, Simulation, SimulationConfig,
-    Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph, WcsphParams,
+    BlowUpReason, Bounds, DfsphParams, Emitter, Limits, Muller2003Params, Point, Real, Simulation,
+    SimulationConfig, Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph, WcsphParams,
 };
 
 fn small_dam(solver: SolverChoice, dt: Real) -> DamBreak {
@@ -25,6 +25,10 @@ fn muller() -> SolverChoice {
 
 fn wcsph() -> SolverChoice {
     SolverChoice::Wcsph(WcsphParams::default())
+}
+
+fn dfsph() -> SolverChoice {
+    SolverChoice::Dfsph(DfsphParams::default())
 }
 
 /// The largest stable step of `solver` on the stability study's dam break, as committed
@@ -48,6 +52,9 @@ fn stable_limit(solver: &SolverChoice) -> Real {
 #[case::wcsph_eighth(wcsph(), 0.125)]
 #[case::wcsph_half(wcsph(), 0.5)]
 #[case::wcsph_limit(wcsph(), 1.0)]
+#[case::dfsph_eighth(dfsph(), 0.125)]
+#[case::dfsph_half(dfsph(), 0.5)]
+#[case::dfsph_limit(dfsph(), 1.0)]
 fn dam_break_stays_in_its_box(#[case] solver: SolverChoice, #[case] fraction: Real) {
     let dt = stable_limit(&solver) * fraction;
     let config = StabilityConfig {
@@ -145,6 +152,46 @@ fn a_step_far_beyond_the_limit_is_a_named_blow_up(#[case] solver: SolverChoice) 
         "{msg}"
     );
     assert!(msg.contains("CFL"), "{msg}");
+}
+
+#[test]
+fn an_implicit_solve_that_cannot_converge_stops_the_run_with_its_residual() {
+    let solver = SolverChoice::Dfsph(DfsphParams {
+        density_tolerance: 1e-12,
+        max_iterations: 3,
+        ..DfsphParams::default()
+    });
+    let mut sim = small_dam(solver, 5e-3).build().unwrap();
+    let err = sim.run_until(1.0, |_, _| Ok(())).unwrap_err();
+    let SphError::NotConverged {
+        step,
+        iterations,
+        residual,
+        ..
+    } = err
+    else {
+        panic!("expected a failed solve, got {err}");
+    };
+    assert_eq!(iterations, 3);
+    assert!(residual > 1e-12, "{residual}");
+    assert_eq!(sim.steps(), step, "the failed step is not taken");
+    assert!(err.to_string().contains("did not converge"), "{err}");
+}
+
+#[test]
+fn dfsph_reports_its_iterations_and_holds_its_tolerance() {
+    let mut sim = small_dam(dfsph(), 5e-3).build().unwrap();
+    sim.run_until(0.3, |_, r| {
+        assert!(
+            r.solver.iterations >= 2 && r.solver.divergence_iterations >= 2,
+            "{:?}",
+            r.solver
+        );
+        assert!(r.solver.residual <= DfsphParams::default().density_tolerance);
+        assert!(r.solver.divergence_residual <= DfsphParams::default().divergence_tolerance);
+        Ok(())
+    })
+    .unwrap();
 }
 
 #[test]
@@ -270,6 +317,47 @@ fn fluid_resting_on_the_floor_has_rest_density_at_the_wall(#[case] solver: Solve
         (floor / bulk - 1.0).abs() < 0.03,
         "{}: floor {floor:.1} vs bulk {bulk:.1}",
         solver.name()
+    );
+}
+
+#[test]
+fn fluid_resting_on_a_membrane_has_rest_density_and_stays_above_it() {
+    // A zero-thickness membrane (an unsigned field) across the box at y = 0.2 m, and a
+    // block resting on it: the membrane's wall term must hold it at rest density.
+    let text = r#"{"shape": {"kind": "plane", "point": [0, 0.2, 0], "normal": [0, 1, 0]},
+        "shell": true, "thickness": 0.018, "cell_size": 0.02, "restitution": 0.0,
+        "domain": {"min": [-0.1, -0.1, -0.1], "max": [0.42, 0.74, 0.42]}}"#;
+    let path = std::path::Path::new("membrane.json");
+    let body = harness::body::build_body(
+        harness::body::parse_body(text, path).unwrap(),
+        path.parent().unwrap(),
+        path,
+    )
+    .unwrap();
+    let scene = DamBreak {
+        container: Vector::new(0.32, 0.74, 0.32),
+        block_origin: Point::new(0.0, 0.2, 0.0),
+        ..small_dam(wcsph(), 5e-4)
+    };
+    let mut sim = scene.build_with(vec![body.into()]).unwrap();
+    sim.run_until(0.5, |_, _| Ok(())).unwrap();
+    let f = sim.fluid();
+    assert!(
+        f.positions.iter().all(|p| p.y > 0.2),
+        "a particle crossed the membrane"
+    );
+    let picked: Vec<Real> = (0..f.len())
+        .filter(|&i| {
+            let p = f.positions[i];
+            p.y < 0.24 && (0.08..0.24).contains(&p.x) && (0.08..0.24).contains(&p.z)
+        })
+        .map(|i| f.densities[i])
+        .collect();
+    assert!(!picked.is_empty());
+    let mean = picked.iter().sum::<Real>() / picked.len() as Real;
+    assert!(
+        (mean / 1000.0 - 1.0).abs() < 0.03,
+        "layer on the membrane: {mean:.1} kg/m³"
     );
 }
 

@@ -1,4 +1,5 @@
-//! Fluid step throughput: dam breaks of 50k and 200k particles per solver, on 1 and 2
+//! Fluid step throughput: dam breaks of 50k and 200k particles per solver (all at a fixed
+//! 5e-4 s, so DFSPH's larger steps are not counted here), on 1 and 2
 //! threads, with the split of each step between neighbour search, densities, forces and
 //! the collision pass; and the dam break that `bench-harness/splash/` runs in SPlisHSPlasH.
 
@@ -6,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use harness::dam_break::{DamBreak, SolverChoice};
-use sph_core::{Muller2003Params, Simulation, StepTimings, TimeStep, Vector, WcsphParams};
+use sph_core::{DfsphParams, Muller2003Params, Simulation, StepTimings, TimeStep, Vector, WcsphParams};
 
 /// Steps run before timing, so the block is moving and the neighbour lists are warm.
 const WARM_UP_STEPS: usize = 20;
@@ -41,6 +42,10 @@ fn time_steps(
 
 fn print_split(id: &str, split: &(StepTimings, u64), particles: usize) {
     let (t, n) = split;
+    if *n == 0 {
+        // Filtered out by the command line.
+        return;
+    }
     let total = t.total();
     let pct = |x: f64| 100.0 * x / total;
     println!(
@@ -68,6 +73,7 @@ fn dam_break(c: &mut Criterion) {
         for solver in [
             SolverChoice::Muller2003(Muller2003Params::default()),
             SolverChoice::Wcsph(WcsphParams::default()),
+            SolverChoice::Dfsph(DfsphParams::default()),
         ] {
             for threads in [1, 2] {
                 let pool = rayon::ThreadPoolBuilder::new()

@@ -299,57 +299,73 @@ fn run_chunk<M: CollisionMode + ?Sized>(
     mut hits: Option<&mut [u32]>,
 ) -> PassReport {
     let mut report = PassReport::default();
+    for i in 0..positions.len() {
+        let contacts = resolve_one(
+            mode,
+            ctx,
+            cull,
+            &mut positions[i],
+            &mut velocities[i],
+            &mut report,
+        );
+        if let Some(h) = hits.as_deref_mut() {
+            h[i] = contacts;
+        }
+    }
+    report
+}
+
+/// Resolves one particle exactly as a pass does (the finite-state check, culling, then the
+/// mode's kernel), adding its counts to `report`; returns its contacts. For callers that
+/// compose several bodies per particle; `ctx` must come from a body and step that passed
+/// [`Body::validate`], [`validate_time_step`] and [`CollisionMode::check`].
+#[inline]
+pub fn resolve_one<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    cull: bool,
+    p: &mut Point,
+    v: &mut Vector,
+    report: &mut PassReport,
+) -> u32 {
     let dt = ctx.dt;
     let t = ctx.thickness;
     // Slack on the cull bound covers rounding in the two distance evaluations.
     let reach_factor = ctx.lipschitz * (1.0 + 1e-9);
     let reach2 = reach_factor * reach_factor;
     let slack = 1e-12 * ctx.cell_size;
-    for i in 0..positions.len() {
-        let p = &mut positions[i];
-        let v = &mut velocities[i];
-        let step = *v * dt;
-        let contacts = if !(p.coords.iter().all(|c| c.is_finite()) && step.iter().all(|c| c.is_finite())) {
-            report.skipped_non_finite += 1;
-            0
-        } else {
-            report.tested += 1;
-            // The cached block bound settles most far particles without reading the grid.
-            let far = ctx.grid.lower_bound(p) - t - slack;
-            if cull && far > 0.0 && far * far > reach2 * step.norm_squared() {
-                *p += *v * dt;
-                report.culled += 1;
-                if let Some(h) = hits.as_deref_mut() {
-                    h[i] = 0;
-                }
-                continue;
-            }
-            let phi = ctx.grid.distance(p);
-            if phi < t {
-                report.started_inside += 1;
-            }
-            // Compared squared: no square root for the particles that are culled.
-            let clearance = phi - t - slack;
-            if cull && clearance > 0.0 && clearance * clearance > reach2 * step.norm_squared() {
-                *p += *v * dt;
-                report.culled += 1;
-                0
-            } else {
-                let o = mode.resolve_particle(ctx, phi, p, v);
-                debug_assert!(
-                    p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
-                    "{} produced NaN",
-                    mode.name()
-                );
-                report.add(&o);
-                o.contacts
-            }
-        };
-        if let Some(h) = hits.as_deref_mut() {
-            h[i] = contacts;
-        }
+    let step = *v * dt;
+    if !(p.coords.iter().all(|c| c.is_finite()) && step.iter().all(|c| c.is_finite())) {
+        report.skipped_non_finite += 1;
+        return 0;
     }
-    report
+    report.tested += 1;
+    // The cached block bound settles most far particles without reading the grid.
+    let far = ctx.grid.lower_bound(p) - t - slack;
+    if cull && far > 0.0 && far * far > reach2 * step.norm_squared() {
+        *p += *v * dt;
+        report.culled += 1;
+        return 0;
+    }
+    let phi = ctx.grid.distance(p);
+    if phi < t {
+        report.started_inside += 1;
+    }
+    // Compared squared: no square root for the particles that are culled.
+    let clearance = phi - t - slack;
+    if cull && clearance > 0.0 && clearance * clearance > reach2 * step.norm_squared() {
+        *p += *v * dt;
+        report.culled += 1;
+        return 0;
+    }
+    let o = mode.resolve_particle(ctx, phi, p, v);
+    debug_assert!(
+        p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
+        "{} produced NaN",
+        mode.name()
+    );
+    report.add(&o);
+    o.contacts
 }
 
 /// The mode that ignores the body: every particle moves freely. A reference for tables

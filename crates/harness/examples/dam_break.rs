@@ -1,6 +1,6 @@
 //! Runs a dam break and prints its state every tenth of a simulated second.
 //!
-//! `cargo run --release -p harness --example dam_break -- [N] [muller2003|wcsph] [DT] [SECONDS]`
+//! `cargo run --release -p harness --example dam_break -- [N] [muller2003|wcsph|dfsph] [DT] [SECONDS]`
 //! runs an N³ block (default 15) of particles of radius 0.02 m in a 1.6 m x 1.6 m x 1 m box.
 
 use harness::dam_break::{DamBreak, SolverChoice};
@@ -15,7 +15,8 @@ fn main() -> anyhow::Result<()> {
     let solver = match arg(2).unwrap_or("wcsph") {
         "muller2003" => SolverChoice::Muller2003(Muller2003Params::default()),
         "wcsph" => SolverChoice::Wcsph(WcsphParams::default()),
-        other => anyhow::bail!("unknown solver `{other}` (expected muller2003 or wcsph)"),
+        "dfsph" => SolverChoice::Dfsph(sph_core::DfsphParams::default()),
+        other => anyhow::bail!("unknown solver `{other}` (expected muller2003, wcsph or dfsph)"),
     };
     let scene = DamBreak {
         container: Vector::new(1.6, 1.6, 1.0),
@@ -33,14 +34,16 @@ fn main() -> anyhow::Result<()> {
             next += 0.1;
             let top = sim.fluid().positions.iter().map(|p| p.y).fold(f64::MIN, f64::max);
             println!(
-                "t {:.2} s  step {}  density error {:.3}% (max {:.1}%)  max speed {:.2} m/s  CFL {:.3}  top {top:.3} m  wall hits {}",
+                "t {:.2} s  step {}  density error {:.3}% (max {:.1}%)  max speed {:.2} m/s  CFL {:.3}  top {top:.3} m  wall hits {}  iterations {}+{}",
                 r.time,
                 r.step,
                 r.density_error * 100.0,
                 r.max_density_error * 100.0,
                 r.max_speed,
                 r.cfl,
-                r.boundary.hits
+                r.boundary.hits,
+                r.solver.divergence_iterations,
+                r.solver.iterations
             );
         }
         Ok(())

@@ -5,8 +5,8 @@ use sdf_grid::generate::sample_shape;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{GridSpec, Shape};
 use sph_core::{
-    Bounds, FluidParams, Limits, Muller2003, Muller2003Params, Simulation, SimulationConfig, Solver,
-    TimeStep, Wcsph, WcsphParams,
+    Bounds, Dfsph, DfsphParams, FluidParams, Limits, Muller2003, Muller2003Params, Simulation,
+    SimulationConfig, Solver, TimeStep, Wcsph, WcsphParams,
 };
 
 use crate::error::{HarnessError, Result};
@@ -21,6 +21,8 @@ pub enum SolverChoice {
     Muller2003(Muller2003Params),
     /// Weakly compressible SPH.
     Wcsph(WcsphParams),
+    /// Divergence-free SPH.
+    Dfsph(DfsphParams),
 }
 
 impl SolverChoice {
@@ -29,6 +31,7 @@ impl SolverChoice {
         match self {
             Self::Muller2003(_) => "muller2003",
             Self::Wcsph(_) => "wcsph",
+            Self::Dfsph(_) => "dfsph",
         }
     }
 
@@ -40,6 +43,7 @@ impl SolverChoice {
         Ok(match self {
             Self::Muller2003(p) => Box::new(Muller2003::new(*p)?),
             Self::Wcsph(p) => Box::new(Wcsph::new(*p)?),
+            Self::Dfsph(p) => Box::new(Dfsph::new(*p)?),
         })
     }
 }
@@ -67,6 +71,8 @@ pub struct DamBreak {
     /// The container's restitution: 0 (the default) stops the normal velocity at a wall,
     /// as a fluid at a no-penetration wall should; the wall's pressure does the pushing.
     pub restitution: Real,
+    /// Where the block's low corner sits, metres (the container's corner by default).
+    pub block_origin: Point,
     /// The container's collision thickness, metres: particle centres stay this far from
     /// the walls (0 by default: the wall term keeps them off).
     pub thickness: Real,
@@ -86,6 +92,7 @@ impl DamBreak {
             cell_size: 0.04,
             limits: Limits::default(),
             restitution: 0.0,
+            block_origin: Point::origin(),
             thickness: 0.0,
         }
     }
@@ -105,13 +112,23 @@ impl DamBreak {
     /// # Errors
     /// A block that does not fit the container, or any parameter a crate refuses.
     pub fn build(&self) -> Result<Simulation> {
+        self.build_with(Vec::new())
+    }
+
+    /// Builds the simulation with `extra` walls besides the container's six (a membrane
+    /// across it, an obstacle).
+    ///
+    /// # Errors
+    /// As [`DamBreak::build`].
+    pub fn build_with(&self, extra: Vec<Wall>) -> Result<Simulation> {
         let s = self.spacing;
         let extent = Vector::new(
             self.block[0] as Real,
             self.block[1] as Real,
             self.block[2] as Real,
         ) * s;
-        if (0..3).any(|k| extent[k] > self.container[k]) {
+        let far = self.block_origin.coords + extent;
+        if (0..3).any(|k| self.block_origin[k] < 0.0 || far[k] > self.container[k]) {
             return Err(HarnessError::Invalid {
                 context: "dam break".into(),
                 message: format!(
@@ -151,6 +168,7 @@ impl DamBreak {
                 ..Wall::new(grid)
             });
         }
+        list.extend(extra);
         let walls = SdfWalls::new(list, self.mode.mode())?;
         let domain = Bounds::new(
             Point::from(field_box.min.coords),
@@ -166,7 +184,7 @@ impl DamBreak {
             max_particles: self.particles() as u64 + 1_000_000,
         };
         let mut sim = Simulation::new(config, self.solver.build()?, Box::new(walls))?;
-        let block = Bounds::new(Point::origin(), Point::from(extent));
+        let block = Bounds::new(self.block_origin, self.block_origin + extent);
         sim.add_block(&block, Vector::zeros())?;
         Ok(sim)
     }

@@ -3,7 +3,7 @@
 //! named blow-up.
 
 use sdf_grid::math::Real;
-use sph_core::{Muller2003Params, SphError, TimeStep, WcsphParams};
+use sph_core::{DfsphParams, Muller2003Params, SphError, TimeStep, WcsphParams};
 
 use crate::dam_break::{DamBreak, SolverChoice};
 use crate::error::Result;
@@ -30,10 +30,13 @@ impl Default for StabilityConfig {
             block: 12,
             container: [1.0, 1.0, 0.48],
             duration: 1.0,
-            steps: vec![1e-4, 2e-4, 3e-4, 5e-4, 7e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3],
+            steps: vec![
+                1e-4, 2e-4, 3e-4, 5e-4, 7e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 7e-3, 1e-2, 1.5e-2, 2e-2,
+            ],
             solvers: vec![
                 SolverChoice::Muller2003(Muller2003Params::default()),
                 SolverChoice::Wcsph(WcsphParams::default()),
+                SolverChoice::Dfsph(DfsphParams::default()),
             ],
         }
     }
@@ -46,7 +49,7 @@ impl StabilityConfig {
             block: 8,
             container: [0.64, 0.64, 0.32],
             duration: 0.3,
-            steps: vec![5e-4, 2e-3, 5e-3],
+            steps: vec![5e-4, 2e-3, 5e-3, 2e-2],
             ..Self::default()
         }
     }

@@ -3,7 +3,10 @@
 //!
 //! This is where the fluid solver meets the collision crates; neither knows the other.
 
-use collide_core::{Body, CollisionMode, Particles, PassOptions};
+use collide_core::{
+    Body, CHUNK_SIZE, CollisionMode, PassOptions, PassReport, StepContext, resolve_one, validate_time_step,
+};
+use rayon::prelude::*;
 use sdf_grid::SdfGrid;
 use sdf_grid::math::{Point, Real, Vector};
 use sph_core::{Boundary, BoundaryError, BoundaryReport, WallSample};
@@ -41,13 +44,27 @@ impl Wall {
     }
 }
 
+impl From<crate::body::LoadedBody> for Wall {
+    /// A wall from a body description (`thinwall collide`'s BODY.json), with its contact
+    /// parameters.
+    fn from(body: crate::body::LoadedBody) -> Self {
+        Self {
+            thickness: body.desc.thickness.0,
+            restitution: body.desc.restitution.0,
+            friction: body.desc.friction.0,
+            grid: body.grid,
+        }
+    }
+}
+
 /// Walls resolved with one collision mode.
 ///
-/// Bodies are resolved one after another. The first moves every particle over the step;
-/// each later body re-runs the step from the start position along the straight chord to
-/// where the earlier bodies left the particle, and a contact it finds replaces the earlier
-/// result. A particle that touches two bodies in one step therefore keeps the later
-/// contact, evaluated along the chord.
+/// Bodies are resolved one after another, per particle: the first moves the particle over
+/// the step; each later body re-runs the step from the start position along the straight
+/// chord to where the earlier bodies left the particle (the step itself when none touched
+/// it), and a contact it finds replaces the earlier result. A particle that touches two
+/// bodies in one step therefore keeps the later contact, evaluated along the chord. Each
+/// body culls on its own, so far walls cost a bounds lookup per particle.
 pub struct SdfWalls {
     walls: Vec<Wall>,
     mode: Box<dyn CollisionMode>,
@@ -82,16 +99,6 @@ impl SdfWalls {
     }
 }
 
-fn add(report: &mut BoundaryReport, r: &collide_core::PassReport) {
-    report.merge(&BoundaryReport {
-        tested: r.tested,
-        culled: r.culled,
-        hits: r.hits,
-        contacts: r.bounces,
-        started_inside: r.started_inside,
-    });
-}
-
 impl Boundary for SdfWalls {
     fn is_empty(&self) -> bool {
         self.walls.is_empty()
@@ -123,48 +130,65 @@ impl Boundary for SdfWalls {
         velocities: &mut [Vector],
         dt: Real,
     ) -> Result<BoundaryReport, BoundaryError> {
-        let mut report = BoundaryReport::default();
-        let Some((first, rest)) = self.walls.split_first() else {
-            for (p, v) in positions.iter_mut().zip(velocities.iter()) {
-                *p += v * dt;
-            }
-            return Ok(report);
-        };
-        let start = if rest.is_empty() {
-            Vec::new()
-        } else {
-            positions.to_vec()
-        };
-        let r = self.mode.resolve_with(
-            &first.body(),
-            Particles::new(positions, velocities),
-            dt,
-            &self.options,
-        )?;
-        add(&mut report, &r);
-        for w in rest {
-            let mut p = start.clone();
-            let mut v: Vec<Vector> = start
-                .iter()
-                .zip(positions.iter())
-                .map(|(a, b)| (b - a) / dt)
-                .collect();
-            let mut hits = vec![0u32; p.len()];
-            let r = self.mode.resolve_with(
-                &w.body(),
-                Particles::new(&mut p, &mut v).with_hits(&mut hits),
-                dt,
-                &self.options,
-            )?;
-            add(&mut report, &r);
-            for i in 0..hits.len() {
-                if hits[i] > 0 {
-                    positions[i] = p[i];
-                    velocities[i] = v[i];
-                }
-            }
+        validate_time_step(dt)?;
+        let mut ctxs = Vec::with_capacity(self.walls.len());
+        for w in &self.walls {
+            let body = w.body();
+            body.validate()?;
+            self.mode.check(&body, dt)?;
+            ctxs.push(StepContext::new(&body, dt));
         }
-        Ok(report)
+        if velocities.len() != positions.len() {
+            return Err(Box::new(collide_core::CollideError::LengthMismatch {
+                what: "velocities",
+                expected: positions.len(),
+                actual: velocities.len(),
+            }));
+        }
+        let mode = &*self.mode;
+        let cull = self.options.cull;
+        // Fixed chunks reduced in order: the same report for any thread count.
+        let reports: Vec<PassReport> = positions
+            .par_chunks_mut(CHUNK_SIZE)
+            .zip(velocities.par_chunks_mut(CHUNK_SIZE))
+            .map(|(ps, vs)| {
+                let mut report = PassReport::default();
+                for (p, v) in ps.iter_mut().zip(vs.iter_mut()) {
+                    let Some((first, rest)) = ctxs.split_first() else {
+                        *p += *v * dt;
+                        continue;
+                    };
+                    let start = *p;
+                    let mut touched = resolve_one(mode, first, cull, p, v, &mut report) > 0;
+                    for ctx in rest {
+                        // Without an earlier contact the particle's path is the straight step
+                        // itself; after one, the chord from the start to where it ended.
+                        let (mut q, mut u) = if touched {
+                            (start, (*p - start) / dt)
+                        } else {
+                            (start, *v)
+                        };
+                        if resolve_one(mode, ctx, cull, &mut q, &mut u, &mut report) > 0 {
+                            *p = q;
+                            *v = u;
+                            touched = true;
+                        }
+                    }
+                }
+                report
+            })
+            .collect();
+        let mut total = PassReport::default();
+        for r in &reports {
+            total.merge(r);
+        }
+        Ok(BoundaryReport {
+            tested: total.tested,
+            culled: total.culled,
+            hits: total.hits,
+            contacts: total.bounces,
+            started_inside: total.started_inside,
+        })
     }
 
     fn project_out(&self, positions: &mut [Point]) -> Result<usize, BoundaryError> {

@@ -13,7 +13,9 @@
 //!   order, so a run is bitwise the same for any number of threads.
 //! * **Solvers** implement [`Solver`]: the driver computes densities and wall terms, the
 //!   solver computes the step's velocities. [`Muller2003`] is the paper's model,
-//!   [`Wcsph`] the weakly compressible solver of Becker and Teschner 2007.
+//!   [`Wcsph`] the weakly compressible solver of Becker and Teschner 2007, [`Dfsph`] the
+//!   implicit divergence-free solver of Bender and Koschier, whose steps are bounded by a
+//!   CFL number instead of a speed of sound.
 //! * **Walls** are anything implementing [`Boundary`]: distances for the wall density term
 //!   ([`WallTable`]) and a collision pass. This crate knows no distance fields and no
 //!   collision modes; the composing crate supplies them.
@@ -56,7 +58,8 @@ pub use math::{Bounds, Point, Real, Vector};
 pub use neighbour::NeighbourGrid;
 pub use sim::{Limits, Simulation, SimulationConfig, StepReport, StepTimings, TimeStep};
 pub use solver::{
-    Muller2003, Muller2003Params, SOLVER_NAMES, Solver, SolverContext, SolverStats, Wcsph, WcsphParams,
+    Dfsph, DfsphParams, Muller2003, Muller2003Params, SOLVER_NAMES, Solver, SolverContext, SolverStats,
+    Wcsph, WcsphParams,
 };
 pub use source::{Emitter, block};
 pub use wall::WallTable;

@@ -40,18 +40,28 @@ struct ChunkLists {
     indices: Vec<u32>,
     /// Candidate indices and coordinates of the current cell's neighbourhood.
     cand: Vec<u32>,
+    /// Scratch for one particle's hits and squared distances, as long as `cand`.
+    hits: Vec<u32>,
+    d2: Vec<Real>,
     cx: Vec<Real>,
     cy: Vec<Real>,
     cz: Vec<Real>,
 }
 
 impl ChunkLists {
-    /// Collects the particles of the 3x3x3 cells around cell `c`, in ascending order.
-    fn gather(&mut self, grid: &NeighbourGrid, c: [usize; 3], positions: &[Point]) {
+    /// Collects the particles of the 3x3x3 cells around cell `c` that lie within `sqrt(h2)`
+    /// of the bounding box of `run` (the particles about to be scanned), in ascending order.
+    /// The box test drops about a quarter of the candidates, the far parts of corner cells.
+    fn gather(&mut self, grid: &NeighbourGrid, c: [usize; 3], positions: &[Point], run: &[Point], h2: Real) {
         self.cand.clear();
         self.cx.clear();
         self.cy.clear();
         self.cz.clear();
+        let (mut lo, mut hi) = (run[0], run[0]);
+        for p in &run[1..] {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
         let x0 = c[0].saturating_sub(1);
         let x1 = (c[0] + 1).min(grid.dims[0] - 1);
         for z in c[2].saturating_sub(1)..=(c[2] + 1).min(grid.dims[2] - 1) {
@@ -61,10 +71,14 @@ impl ChunkLists {
                 let b = grid.cell_start[grid.linear([x1, y, z]) + 1] as usize;
                 for j in a..b {
                     let p = &positions[j];
-                    self.cand.push(j as u32);
-                    self.cx.push(p.x);
-                    self.cy.push(p.y);
-                    self.cz.push(p.z);
+                    let gap = |k: usize| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0);
+                    let (gx, gy, gz) = (gap(0), gap(1), gap(2));
+                    if gx * gx + gy * gy + gz * gz < h2 {
+                        self.cand.push(j as u32);
+                        self.cx.push(p.x);
+                        self.cy.push(p.y);
+                        self.cz.push(p.z);
+                    }
                 }
             }
         }
@@ -74,19 +88,26 @@ impl ChunkLists {
     #[inline]
     fn scan(&mut self, i: usize, p: &Point, h2: Real) {
         let m = self.cand.len();
-        let start = self.indices.len();
-        // Branch-free compaction: write every candidate, advance only on a hit.
-        self.indices.resize(start + m, 0);
-        let out = &mut self.indices[start..];
+        if self.hits.len() < m {
+            self.hits.resize(m, 0);
+            self.d2.resize(m, 0.0);
+        }
+        let (cx, cy, cz) = (&self.cx[..m], &self.cy[..m], &self.cz[..m]);
+        // Distances first, in a loop the compiler vectorises, then a branch-free
+        // compaction: write every candidate, advance only on a hit.
+        let d2 = &mut self.d2[..m];
+        for k in 0..m {
+            let (dx, dy, dz) = (cx[k] - p.x, cy[k] - p.y, cz[k] - p.z);
+            d2[k] = dx * dx + dy * dy + dz * dz;
+        }
+        let (cand, out) = (&self.cand[..m], &mut self.hits[..m]);
         let mut len = 0;
         for k in 0..m {
-            let (dx, dy, dz) = (self.cx[k] - p.x, self.cy[k] - p.y, self.cz[k] - p.z);
-            let d2 = dx * dx + dy * dy + dz * dz;
-            let j = self.cand[k];
+            let j = cand[k];
             out[len] = j;
-            len += usize::from(d2 < h2 && j as usize != i);
+            len += usize::from(d2[k] < h2 && j as usize != i);
         }
-        self.indices.truncate(start + len);
+        self.indices.extend_from_slice(&self.hits[..len]);
         self.offsets.push(self.indices.len() as u32);
     }
 }
@@ -241,7 +262,7 @@ impl NeighbourGrid {
                     run_end += 1;
                 }
                 let c = this.cell_coords(&positions[i]);
-                chunk.gather(this, c, positions);
+                chunk.gather(this, c, positions, &positions[i..run_end], h2);
                 for k in i..run_end {
                     chunk.scan(k, &positions[k], h2);
                 }

@@ -169,6 +169,7 @@ pub struct Simulation {
     steps: u64,
     prepared: bool,
     scratch: Vec<Point>,
+    saved_velocities: Vec<Vector>,
 }
 
 impl Simulation {
@@ -238,6 +239,7 @@ impl Simulation {
             steps: 0,
             prepared: false,
             scratch: Vec::new(),
+            saved_velocities: Vec::new(),
         })
     }
 
@@ -417,6 +419,8 @@ impl Simulation {
             ));
         }
 
+        // A solver error must leave the state as it was at the start of the step.
+        self.saved_velocities.clone_from(&self.fluid.velocities);
         let stats = self.solver.update_velocities(SolverContext {
             params: &self.config.fluid,
             gravity: self.config.gravity,
@@ -428,7 +432,14 @@ impl Simulation {
             wall_volume: &self.wall_volume,
             wall_gradient: &self.wall_gradient,
             neighbours: &self.grid,
-        })?;
+        });
+        let stats = match stats {
+            Ok(s) => s,
+            Err(e) => {
+                std::mem::swap(&mut self.fluid.velocities, &mut self.saved_velocities);
+                return Err(e);
+            }
+        };
         report.solver = stats;
         let (vmax, fastest, non_finite) = max_speed(&self.fluid.velocities);
         report.max_speed = vmax;
@@ -519,13 +530,18 @@ impl Simulation {
             .zip(self.fluid.positions.par_iter())
             .with_min_len(512)
             .for_each(|((z, g), p)| {
-                let mut zs = 0.0;
+                // Walls combine as a union, `Z = 1 - Π (1 - Z_k)`, not a sum: where two or
+                // three walls meet, a sum counts the space beyond both twice (+2% density at
+                // an edge, +6% in a corner of the rest lattice); the union is within 1%.
+                let mut open = 1.0;
                 let mut gs = Vector::zeros();
                 boundary.for_each_wall(p, h, &mut |w| {
-                    zs += wall.sample(w.distance).0;
-                    gs -= w.normal * wall_pressure.sample(w.distance).1;
+                    let z = wall.sample(w.distance).0.min(1.0);
+                    let gk = -w.normal * wall_pressure.sample(w.distance).1;
+                    gs = gs * (1.0 - z) + gk * open;
+                    open *= 1.0 - z;
                 });
-                *z = zs;
+                *z = 1.0 - open;
                 *g = gs;
             });
     }

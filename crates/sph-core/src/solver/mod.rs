@@ -2,13 +2,15 @@
 //!
 //! The step driver ([`Simulation`](crate::Simulation)) sorts particles, builds neighbour
 //! lists and computes densities and wall terms; a [`Solver`] then turns the state into new
-//! velocities for the step (`v += a dt` for the explicit solvers; an implicit solver may
-//! run its pressure iterations here too). The driver then moves the particles through the
+//! velocities for the step (`v += a dt` for the explicit solvers; [`Dfsph`] runs its two
+//! pressure solves here). The driver then moves the particles through the
 //! boundary's collision pass.
 
+mod dfsph;
 mod muller;
 mod wcsph;
 
+pub use dfsph::{Dfsph, DfsphParams};
 pub use muller::{Muller2003, Muller2003Params};
 pub use wcsph::{Wcsph, WcsphParams};
 
@@ -48,10 +50,14 @@ pub struct SolverContext<'a> {
 /// What a solver reports of its step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolverStats {
-    /// Pressure iterations run (0 for explicit solvers).
+    /// Pressure iterations run (0 for explicit solvers): the constant-density solve's.
     pub iterations: usize,
-    /// The final residual of an iterative solve (0 for explicit solvers).
+    /// The final residual of that solve (0 for explicit solvers).
     pub residual: Real,
+    /// Iterations of a divergence-free solve, if the solver runs one.
+    pub divergence_iterations: usize,
+    /// Its final residual.
+    pub divergence_residual: Real,
 }
 
 /// A pressure solver.
@@ -95,4 +101,4 @@ pub trait Solver: Send + Sync {
 }
 
 /// The solvers known by name.
-pub const SOLVER_NAMES: [&str; 2] = ["muller2003", "wcsph"];
+pub const SOLVER_NAMES: [&str; 3] = ["muller2003", "wcsph", "dfsph"];
