@@ -178,20 +178,64 @@ fn an_implicit_solve_that_cannot_converge_stops_the_run_with_its_residual() {
     assert!(err.to_string().contains("did not converge"), "{err}");
 }
 
-#[test]
-fn dfsph_reports_its_iterations_and_holds_its_tolerance() {
-    let mut sim = small_dam(dfsph(), 5e-3).build().unwrap();
-    sim.run_until(0.3, |_, r| {
+/// DFSPH at the two density tolerances the solver is specified for, 0.1% and 0.01%: every
+/// step's solves end within tolerance and report their iterations, and the density the
+/// next step measures from the moved particles stays close to it.
+#[rstest]
+#[case(1e-3)]
+#[case(1e-4)]
+fn dfsph_holds_its_density_tolerance(#[case] tolerance: Real) {
+    let params = DfsphParams {
+        density_tolerance: tolerance,
+        ..DfsphParams::default()
+    };
+    let mut sim = small_dam(SolverChoice::Dfsph(params), 5e-3).build().unwrap();
+    let mut measured = Vec::new();
+    sim.run_until(0.5, |_, r| {
         assert!(
             r.solver.iterations >= 2 && r.solver.divergence_iterations >= 2,
             "{:?}",
             r.solver
         );
-        assert!(r.solver.residual <= DfsphParams::default().density_tolerance);
-        assert!(r.solver.divergence_residual <= DfsphParams::default().divergence_tolerance);
+        assert!(r.solver.residual <= tolerance, "{:?}", r.solver);
+        assert!(
+            r.solver.divergence_residual <= params.divergence_tolerance,
+            "{:?}",
+            r.solver
+        );
+        measured.push(r.density_error);
         Ok(())
     })
     .unwrap();
+    let mean = measured.iter().sum::<Real>() / measured.len() as Real;
+    assert!(
+        mean < 10.0 * tolerance,
+        "mean measured compression {:.4}% at tolerance {tolerance}",
+        mean * 100.0
+    );
+}
+
+#[test]
+fn dfsph_takes_adaptive_steps_at_a_cfl_number_of_one_half() {
+    let mut scene = small_dam(dfsph(), 1e-3);
+    scene.time_step = TimeStep::Cfl {
+        number: 0.5,
+        min: 1e-5,
+        // The largest fixed step the stability study found stable for DFSPH.
+        max: stable_limit(&dfsph()),
+    };
+    let mut sim = scene.build().unwrap();
+    let mut longest: Real = 0.0;
+    sim.run_until(0.6, |_, r| {
+        assert_eq!(r.escaped, 0);
+        longest = longest.max(r.dt);
+        Ok(())
+    })
+    .unwrap();
+    // No speed of sound bounds DFSPH: the step grows past four times WCSPH's acoustic limit.
+    assert!(longest > 4.0 * 0.4 * 0.08 / 40.0, "longest step {longest}");
+    let container = scene.container_bounds();
+    assert!(sim.fluid().positions.iter().all(|p| container.contains(p)));
 }
 
 #[test]

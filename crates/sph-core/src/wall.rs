@@ -7,7 +7,7 @@
 //!
 //! `Z(d) = (s³ / c) Σ_{k >= 0} Σ_{i,j} W(|(i s, j s, d + (k + 1/2) s)|)`
 //!
-//! with `c` the full lattice's sum (see [`lattice_sum`](crate::kernel::lattice_sum)), so a
+//! with `c` the full lattice's sum (see [`lattice_sum`]), so a
 //! fluid at rest spacing against a wall has exactly the rest density in its first layer
 //! (the continuous half-space integral overestimates it by 2-4% for the usual kernels at
 //! `h = 2s`, which pushes fluid off walls and out of corners). The wall adds `rho0 Z(d)`
