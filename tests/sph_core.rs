@@ -6,8 +6,9 @@ use harness::probe::ModeName;
 use harness::stability::{self, StabilityConfig, StabilityRun};
 use rstest::rstest;
 use sph_core::{
-    BlowUpReason, Bounds, DfsphParams, Emitter, Limits, Muller2003Params, Point, Real, Simulation,
-    SimulationConfig, Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph, WcsphParams,
+    BlowUpReason, Bounds, DfsphParams, Emitter, Limits, Muller2003Params, Point, PressureSolver, Real,
+    Simulation, SimulationConfig, Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph,
+    WcsphParams,
 };
 
 fn small_dam(solver: SolverChoice, dt: Real) -> DamBreak {
@@ -182,21 +183,27 @@ fn an_implicit_solve_that_cannot_converge_stops_the_run_with_its_residual() {
 /// step's solves end within tolerance and report their iterations, and the density the
 /// next step measures from the moved particles stays close to it.
 #[rstest]
-#[case(1e-3)]
-#[case(1e-4)]
-fn dfsph_holds_its_density_tolerance(#[case] tolerance: Real) {
+#[case::jacobi_tenth_percent(PressureSolver::Jacobi, 1e-3)]
+#[case::jacobi_hundredth_percent(PressureSolver::Jacobi, 1e-4)]
+#[case::cg_tenth_percent(PressureSolver::ConjugateGradient, 1e-3)]
+#[case::cg_hundredth_percent(PressureSolver::ConjugateGradient, 1e-4)]
+fn dfsph_holds_its_density_tolerance(#[case] pressure_solver: PressureSolver, #[case] tolerance: Real) {
     let params = DfsphParams {
         density_tolerance: tolerance,
+        pressure_solver,
         ..DfsphParams::default()
     };
     let mut sim = small_dam(SolverChoice::Dfsph(params), 5e-3).build().unwrap();
     let mut measured = Vec::new();
     sim.run_until(0.5, |_, r| {
-        assert!(
-            r.solver.iterations >= 2 && r.solver.divergence_iterations >= 2,
-            "{:?}",
-            r.solver
-        );
+        // Jacobi runs its minimum; conjugate gradients stop as soon as they are within.
+        if pressure_solver == PressureSolver::Jacobi {
+            assert!(
+                r.solver.iterations >= 2 && r.solver.divergence_iterations >= 2,
+                "{:?}",
+                r.solver
+            );
+        }
         assert!(r.solver.residual <= tolerance, "{:?}", r.solver);
         assert!(
             r.solver.divergence_residual <= params.divergence_tolerance,

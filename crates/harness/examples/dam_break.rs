@@ -1,7 +1,9 @@
 //! Runs a dam break and prints its state every tenth of a simulated second.
 //!
-//! `cargo run --release -p harness --example dam_break -- [N] [muller2003|wcsph|dfsph] [DT] [SECONDS]`
-//! runs an N³ block (default 15) of particles of radius 0.02 m in a 1.6 m x 1.6 m x 1 m box.
+//! `cargo run --release -p harness --example dam_break -- [N] [muller2003|wcsph|dfsph|dfsph-cg] [DT] [SECONDS] [TOLERANCE]`
+//! runs an N³ block (default 15) of particles of radius 0.02 m in a 1.6 m x 1.6 m x 1 m box
+//! (`dfsph-cg`: DFSPH with conjugate-gradient pressure solves; TOLERANCE: its density
+//! tolerance, default 1e-3).
 
 use harness::dam_break::{DamBreak, SolverChoice};
 use sph_core::{Muller2003Params, StepTimings, TimeStep, Vector, WcsphParams};
@@ -15,8 +17,16 @@ fn main() -> anyhow::Result<()> {
     let solver = match arg(2).unwrap_or("wcsph") {
         "muller2003" => SolverChoice::Muller2003(Muller2003Params::default()),
         "wcsph" => SolverChoice::Wcsph(WcsphParams::default()),
-        "dfsph" => SolverChoice::Dfsph(sph_core::DfsphParams::default()),
-        other => anyhow::bail!("unknown solver `{other}` (expected muller2003, wcsph or dfsph)"),
+        "dfsph" | "dfsph-cg" => SolverChoice::Dfsph(sph_core::DfsphParams {
+            pressure_solver: if arg(2) == Some("dfsph-cg") {
+                sph_core::PressureSolver::ConjugateGradient
+            } else {
+                sph_core::PressureSolver::Jacobi
+            },
+            density_tolerance: arg(5).map(str::parse).transpose()?.unwrap_or(1e-3),
+            ..sph_core::DfsphParams::default()
+        }),
+        other => anyhow::bail!("unknown solver `{other}` (expected muller2003, wcsph, dfsph or dfsph-cg)"),
     };
     let scene = DamBreak {
         container: Vector::new(1.6, 1.6, 1.0),

@@ -58,8 +58,8 @@ pub use math::{Bounds, Point, Real, Vector};
 pub use neighbour::NeighbourGrid;
 pub use sim::{Limits, Simulation, SimulationConfig, StepReport, StepTimings, TimeStep};
 pub use solver::{
-    Dfsph, DfsphParams, Muller2003, Muller2003Params, SOLVER_NAMES, Solver, SolverContext, SolverStats,
-    Wcsph, WcsphParams,
+    Dfsph, DfsphParams, Muller2003, Muller2003Params, PressureSolver, SOLVER_NAMES, Solver, SolverContext,
+    SolverStats, Wcsph, WcsphParams,
 };
 pub use source::{Emitter, block};
 pub use wall::WallTable;

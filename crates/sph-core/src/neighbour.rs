@@ -32,6 +32,8 @@ pub struct NeighbourGrid {
     cells: Vec<u32>,
     order: Vec<u32>,
     lists: Vec<ChunkLists>,
+    /// Pairs before each chunk, so a pair has one flat index across chunks.
+    chunk_base: Vec<usize>,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -155,6 +157,7 @@ impl NeighbourGrid {
             cells: Vec::new(),
             order: Vec::new(),
             lists: Vec::new(),
+            chunk_base: Vec::new(),
         })
     }
 
@@ -270,6 +273,12 @@ impl NeighbourGrid {
             }
         });
         self.lists = lists;
+        self.chunk_base.clear();
+        let mut base = 0;
+        for c in &self.lists {
+            self.chunk_base.push(base);
+            base += c.indices.len();
+        }
     }
 
     /// The neighbours of sorted particle `i` from the last [`build_lists`](Self::build_lists).
@@ -278,6 +287,19 @@ impl NeighbourGrid {
         let c = &self.lists[i >> CHUNK_SHIFT];
         let k = i & (CHUNK - 1);
         &c.indices[c.offsets[k] as usize..c.offsets[k + 1] as usize]
+    }
+
+    /// The flat indices of sorted particle `i`'s pairs: pair `k` of
+    /// [`neighbours(i)`](Self::neighbours) is `pair_range(i).start + k`, and pairs are
+    /// numbered particle after particle, so per-pair data can live in one array of
+    /// [`pair_count`](Self::pair_count) entries.
+    #[inline]
+    pub fn pair_range(&self, i: usize) -> std::ops::Range<usize> {
+        let c = i >> CHUNK_SHIFT;
+        let k = i & (CHUNK - 1);
+        let base = self.chunk_base[c];
+        let offsets = &self.lists[c].offsets;
+        base + offsets[k] as usize..base + offsets[k + 1] as usize
     }
 
     /// The total number of neighbour pairs (each counted from both sides).
@@ -341,6 +363,7 @@ mod tests {
             let mut got = grid.neighbours(i).to_vec();
             got.sort_unstable();
             assert_eq!(got, expected, "particle {i}");
+            assert_eq!(grid.pair_range(i), pairs..pairs + expected.len());
             pairs += expected.len();
         }
         assert_eq!(grid.pair_count(), pairs);

@@ -28,6 +28,8 @@ pub struct DfsphParams {
     pub max_iterations: usize,
     /// Iterations each solve runs at least.
     pub min_iterations: usize,
+    /// How the two pressure systems are solved.
+    pub pressure_solver: PressureSolver,
     /// XSPH velocity smoothing (dimensionless, 0 skips it): `v_i += eps Σ m/rho_j (v_j - v_i) W`.
     /// DFSPH has no other viscosity; at 0.05 a dam break at dt = 5e-4 s shoots jets of
     /// 16-30 m/s along the container's edges within 0.1 s, at 0.5 (the default) its front
@@ -42,9 +44,30 @@ impl Default for DfsphParams {
             divergence_tolerance: 1e-2,
             max_iterations: 100,
             min_iterations: 2,
+            pressure_solver: PressureSolver::Jacobi,
             xsph: 0.5,
         }
     }
+}
+
+/// The method of DFSPH's pressure solves.
+///
+/// Both solve the same system: with `G(k)_i = Σ m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i` and
+/// the divergence `D(u)_i = Σ m (u_i - u_j)·∇W_ij + rho0 u_i·∇Z_i`, the velocity
+/// correction `v -= dt G(k)` removes the error `b` when `s D(G(k)) = b` (`s = dt²` for the
+/// density, `dt` for the divergence). `D` is the transpose of `G`, so the operator is
+/// symmetric positive semi-definite on the particles being corrected.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureSolver {
+    /// Relaxed Jacobi on the operator's diagonal, as in the paper; each iteration also
+    /// updates which particles are compressed.
+    #[default]
+    Jacobi,
+    /// `faer`'s matrix-free conjugate gradient with a Jacobi preconditioner, on the
+    /// particles compressed at the start of the solve; then Jacobi iterations if the set
+    /// of compressed particles changed enough to leave the tolerance unmet.
+    ConjugateGradient,
 }
 
 /// The DFSPH solver. Per step, on the velocities `v` of the driver's state:
@@ -56,10 +79,11 @@ impl Default for DfsphParams {
 ///    the step, `rho* = rho + dt Σ m (v*_i - v*_j)·∇W`, is within tolerance of `rho0` on
 ///    average.
 ///
-/// Both solves are relaxed Jacobi iterations on the pressure-like unknowns
+/// Both solves work on the pressure-like unknowns
 /// `k_i = (rho*_i - rho0) / (dt² D_i)`, `D_i = |Σ m ∇W_ij + rho0 ∇Z_i|² + Σ |m ∇W_ij|²`,
-/// applied as `v_i -= dt (Σ m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i)`; both are warm-started
-/// from the previous step's total. A solve that misses its tolerance within
+/// applied as `v_i -= dt (Σ m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i)`, by relaxed Jacobi
+/// iterations or by conjugate gradients ([`PressureSolver`]); both are warm-started from
+/// the previous step's total. A solve that misses its tolerance within
 /// `max_iterations` stops the run with [`SphError::NotConverged`] (the policy: a step is
 /// never silently taken with an unconverged pressure).
 #[derive(Clone, Debug)]
@@ -76,6 +100,7 @@ pub struct Dfsph {
     total: Vec<Real>,
     residual: Vec<Real>,
     scratch: Vec<Vector>,
+    grads: Vec<Vector>,
 }
 
 impl Dfsph {
@@ -103,6 +128,7 @@ impl Dfsph {
             total: Vec::new(),
             residual: Vec::new(),
             scratch: Vec::new(),
+            grads: Vec::new(),
         })
     }
 }
@@ -113,6 +139,9 @@ struct Step<'a> {
     rho: &'a [Real],
     wall_gradient: &'a [Vector],
     grid: &'a NeighbourGrid,
+    /// `∇W_ij` per pair, in the grid's flat pair order: every sweep of both solves reads
+    /// these instead of evaluating the kernel again.
+    grads: &'a [Vector],
     kernel: CubicSpline,
     m: Real,
     rho0: Real,
@@ -132,12 +161,11 @@ impl Step<'_> {
     /// `Σ_j m (v_i - v_j)·∇W_ij + rho0 v_i·∇Z_i`: the rate of compression, kg/(m³ s).
     #[inline]
     fn compression_rate(&self, i: usize, v: &[Vector]) -> Real {
-        let xi = self.x[i];
         let vi = v[i];
+        let grads = &self.grads[self.grid.pair_range(i)];
         let mut s = 0.0;
-        for &j in self.grid.neighbours(i) {
-            let j = j as usize;
-            s += (vi - v[j]).dot(&self.kernel.gradient(&(xi - self.x[j])));
+        for (&j, g) in self.grid.neighbours(i).iter().zip(grads) {
+            s += (vi - v[j as usize]).dot(g);
         }
         // The wall's gradient points into the wall, so moving towards it compresses.
         self.m * s + self.rho0 * vi.dot(&self.wall(i))
@@ -146,12 +174,11 @@ impl Step<'_> {
     /// `Σ_j m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i`.
     #[inline]
     fn pressure_gradient(&self, i: usize, k: &[Real]) -> Vector {
-        let xi = self.x[i];
         let ki = k[i];
+        let grads = &self.grads[self.grid.pair_range(i)];
         let mut g = Vector::zeros();
-        for &j in self.grid.neighbours(i) {
-            let j = j as usize;
-            g += self.kernel.gradient(&(xi - self.x[j])) * (ki + k[j]);
+        for (&j, gw) in self.grid.neighbours(i).iter().zip(grads) {
+            g += gw * (ki + k[j as usize]);
         }
         g * self.m + self.wall(i) * (self.rho0 * ki)
     }
@@ -197,78 +224,30 @@ impl Solver for Dfsph {
 
     fn update_velocities(&mut self, ctx: SolverContext<'_>) -> Result<SolverStats> {
         let n = ctx.positions.len();
-        let p = self.params;
+        let kernel = CubicSpline::new(ctx.params.support());
+        let (x, grid) = (ctx.positions, ctx.neighbours);
+        // Taken out of `self` while the solves borrow it mutably; put back after.
+        let mut grads = std::mem::take(&mut self.grads);
+        grads.clear();
+        grads.par_extend((0..n).into_par_iter().with_min_len(256).flat_map_iter(|i| {
+            grid.neighbours(i)
+                .iter()
+                .map(move |&j| kernel.gradient(&(x[i] - x[j as usize])))
+        }));
         let step = Step {
-            x: ctx.positions,
+            x,
             rho: ctx.densities,
             wall_gradient: ctx.wall_gradient,
-            grid: ctx.neighbours,
-            kernel: CubicSpline::new(ctx.params.support()),
+            grid,
+            grads: &grads,
+            kernel,
             m: ctx.params.mass(),
             rho0: ctx.params.rest_density,
             dt: ctx.dt,
         };
-        let dt = ctx.dt;
-        let v = ctx.velocities;
-        for a in [&mut self.factor, &mut self.k, &mut self.total, &mut self.residual] {
-            a.resize(n, 0.0);
-        }
-        self.warm_density.resize(n, 0.0);
-        self.warm_divergence.resize(n, 0.0);
-
-        // The diagonal of the pressure system.
-        self.factor
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, f)| {
-                let xi = step.x[i];
-                let mut sum = step.wall(i) * step.rho0;
-                let mut sq = 0.0;
-                for &j in step.grid.neighbours(i) {
-                    let g = step.kernel.gradient(&(xi - step.x[j as usize])) * step.m;
-                    sum += g;
-                    sq += g.norm_squared();
-                }
-                let d = sum.norm_squared() + sq;
-                *f = if d > 1e-9 * step.m * step.m { 1.0 / d } else { 0.0 };
-            });
-
-        let mut stats = SolverStats::default();
-        if p.divergence_tolerance > 0.0 {
-            let (it, res) = self.solve(&step, v, Solve::Divergence, ctx.step)?;
-            stats.divergence_iterations = it;
-            stats.divergence_residual = res;
-        }
-
-        // Gravity and XSPH smoothing, from the divergence-free velocities.
-        let g = ctx.gravity;
-        if p.xsph > 0.0 {
-            let v_old: &[Vector] = v;
-            self.scratch.resize(n, Vector::zeros());
-            self.scratch
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, out)| {
-                    let xi = step.x[i];
-                    let mut s = Vector::zeros();
-                    for &j in step.grid.neighbours(i) {
-                        let j = j as usize;
-                        let w = step.kernel.value_r2((xi - step.x[j]).norm_squared());
-                        s += (v_old[j] - v_old[i]) * (w / step.rho[j]);
-                    }
-                    *out = v_old[i] + s * (p.xsph * step.m) + g * dt;
-                });
-            v.copy_from_slice(&self.scratch);
-        } else {
-            v.par_iter_mut().with_min_len(1024).for_each(|v| *v += g * dt);
-        }
-
-        let (it, res) = self.solve(&step, v, Solve::Density, ctx.step)?;
-        stats.iterations = it;
-        stats.residual = res;
-        Ok(stats)
+        let result = self.solve_step(&step, ctx.velocities, ctx.gravity, ctx.step);
+        self.grads = grads;
+        result
     }
 
     fn reorder(&mut self, order: &[u32]) {
@@ -306,6 +285,77 @@ enum Solve {
 }
 
 impl Dfsph {
+    /// The step after the pair gradients: the diagonal, both solves and the non-pressure
+    /// update in between.
+    fn solve_step(
+        &mut self,
+        step: &Step<'_>,
+        v: &mut [Vector],
+        g: Vector,
+        step_index: u64,
+    ) -> Result<SolverStats> {
+        let n = v.len();
+        let p = self.params;
+        let dt = step.dt;
+        for a in [&mut self.factor, &mut self.k, &mut self.total, &mut self.residual] {
+            a.resize(n, 0.0);
+        }
+        self.warm_density.resize(n, 0.0);
+        self.warm_divergence.resize(n, 0.0);
+
+        // The diagonal of the pressure system.
+        self.factor
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, f)| {
+                let mut sum = step.wall(i) * step.rho0;
+                let mut sq = 0.0;
+                for g in &step.grads[step.grid.pair_range(i)] {
+                    let g = g * step.m;
+                    sum += g;
+                    sq += g.norm_squared();
+                }
+                let d = sum.norm_squared() + sq;
+                *f = if d > 1e-9 * step.m * step.m { 1.0 / d } else { 0.0 };
+            });
+
+        let mut stats = SolverStats::default();
+        if p.divergence_tolerance > 0.0 {
+            let (it, res) = self.solve(step, v, Solve::Divergence, step_index)?;
+            stats.divergence_iterations = it;
+            stats.divergence_residual = res;
+        }
+
+        // Gravity and XSPH smoothing, from the divergence-free velocities.
+        if p.xsph > 0.0 {
+            let v_old: &[Vector] = v;
+            self.scratch.resize(n, Vector::zeros());
+            self.scratch
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, out)| {
+                    let xi = step.x[i];
+                    let mut s = Vector::zeros();
+                    for &j in step.grid.neighbours(i) {
+                        let j = j as usize;
+                        let w = step.kernel.value_r2((xi - step.x[j]).norm_squared());
+                        s += (v_old[j] - v_old[i]) * (w / step.rho[j]);
+                    }
+                    *out = v_old[i] + s * (p.xsph * step.m) + g * dt;
+                });
+            v.copy_from_slice(&self.scratch);
+        } else {
+            v.par_iter_mut().with_min_len(1024).for_each(|v| *v += g * dt);
+        }
+
+        let (it, res) = self.solve(step, v, Solve::Density, step_index)?;
+        stats.iterations = it;
+        stats.residual = res;
+        Ok(stats)
+    }
+
     /// Runs one pressure solve on `v`; returns (iterations, final residual).
     fn solve(
         &mut self,
@@ -338,10 +388,13 @@ impl Dfsph {
                 .zip(warm.par_iter())
                 .for_each(|(k, w)| *k = w / scale);
         }
+        let mut iterations = 0;
+        if p.pressure_solver == PressureSolver::ConjugateGradient {
+            iterations = self.conjugate_gradient(step, v, which, tolerance, step_index)?;
+        }
         step.apply(v, &self.k, &mut self.scratch);
         self.total.copy_from_slice(&self.k);
 
-        let mut iterations = 0;
         let mut residual;
         loop {
             // The residual per particle and this iteration's unknowns.
@@ -353,18 +406,8 @@ impl Dfsph {
                 .enumerate()
                 .with_min_len(256)
                 .for_each(|(i, (r, k))| {
-                    let rate = step.compression_rate(i, vv);
-                    let e = match which {
-                        Solve::Divergence => {
-                            if step.grid.neighbours(i).len() < MIN_NEIGHBOURS_FOR_DIVERGENCE {
-                                0.0
-                            } else {
-                                rate.max(0.0)
-                            }
-                        }
-                        // Predicted density error; only compression is corrected.
-                        Solve::Density => (step.rho[i] + dt * rate - rho0).max(0.0),
-                    };
+                    // Only compression is corrected.
+                    let e = error_of(step, vv, which, i);
                     *r = e;
                     *k = match which {
                         Solve::Divergence => e / dt * factor[i],
@@ -376,7 +419,10 @@ impl Dfsph {
                 Solve::Divergence => mean * dt / rho0,
                 Solve::Density => mean / rho0,
             };
-            if (residual <= tolerance && iterations >= p.min_iterations) || n == 0 {
+            // Conjugate gradients have iterated already; Jacobi runs at least its minimum.
+            let enough =
+                iterations >= p.min_iterations || p.pressure_solver == PressureSolver::ConjugateGradient;
+            if (residual <= tolerance && enough) || n == 0 {
                 break;
             }
             if iterations >= p.max_iterations {
@@ -402,5 +448,232 @@ impl Dfsph {
             .zip(self.total.par_iter())
             .for_each(|(w, t)| *w = t * scale);
         Ok((iterations, residual))
+    }
+}
+
+/// Per-particle error of a solve: the predicted compression (density, kg/m³) or the
+/// compression rate (divergence, kg/(m³ s)), clamped at zero where nothing is corrected.
+fn error_of(step: &Step<'_>, v: &[Vector], which: Solve, i: usize) -> Real {
+    let rate = step.compression_rate(i, v);
+    match which {
+        Solve::Divergence => {
+            if step.grid.neighbours(i).len() < MIN_NEIGHBOURS_FOR_DIVERGENCE {
+                0.0
+            } else {
+                rate.max(0.0)
+            }
+        }
+        Solve::Density => (step.rho[i] + step.dt * rate - step.rho0).max(0.0),
+    }
+}
+
+/// `s D(G(k))` on the particles of `active`, the others held at `k = 0`.
+struct PressureOperator<'s, 'a> {
+    step: &'s Step<'a>,
+    active: &'s [u32],
+    scale: Real,
+}
+
+impl std::fmt::Debug for PressureOperator<'_, '_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PressureOperator({} unknowns)", self.active.len())
+    }
+}
+
+impl PressureOperator<'_, '_> {
+    fn apply_to(&self, x: &[Real]) -> Vec<Real> {
+        let n = self.step.x.len();
+        let mut k = vec![0.0; n];
+        for (a, &i) in self.active.iter().enumerate() {
+            k[i as usize] = x[a];
+        }
+        // The correction a unit step would make, then its divergence on the active set.
+        let g: Vec<Vector> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| self.step.pressure_gradient(i, &k))
+            .collect();
+        self.active
+            .par_iter()
+            .with_min_len(256)
+            .map(|&i| self.scale * self.step.compression_rate(i as usize, &g))
+            .collect()
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for PressureOperator<'_, '_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+
+    fn nrows(&self) -> usize {
+        self.active.len()
+    }
+
+    fn ncols(&self) -> usize {
+        self.active.len()
+    }
+
+    fn apply(
+        &self,
+        mut out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        _par: faer::Par,
+        _stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        for c in 0..rhs.ncols() {
+            let x: Vec<Real> = (0..rhs.nrows()).map(|r| rhs[(r, c)]).collect();
+            for (r, y) in self.apply_to(&x).into_iter().enumerate() {
+                out[(r, c)] = y;
+            }
+        }
+    }
+
+    fn conj_apply(
+        &self,
+        out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        par: faer::Par,
+        stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        // A real operator is its own conjugate.
+        self.apply(out, rhs, par, stack);
+    }
+}
+
+/// The inverse of the operator's diagonal, `factor_i / s`.
+#[derive(Debug)]
+struct DiagonalPreconditioner {
+    inverse: Vec<Real>,
+}
+
+impl faer::matrix_free::LinOp<f64> for DiagonalPreconditioner {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+
+    fn nrows(&self) -> usize {
+        self.inverse.len()
+    }
+
+    fn ncols(&self) -> usize {
+        self.inverse.len()
+    }
+
+    fn apply(
+        &self,
+        mut out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        _par: faer::Par,
+        _stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        for c in 0..rhs.ncols() {
+            for r in 0..rhs.nrows() {
+                out[(r, c)] = rhs[(r, c)] * self.inverse[r];
+            }
+        }
+    }
+
+    fn conj_apply(
+        &self,
+        out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        par: faer::Par,
+        stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        self.apply(out, rhs, par, stack);
+    }
+}
+
+impl faer::matrix_free::Precond<f64> for DiagonalPreconditioner {}
+
+impl Dfsph {
+    /// Solves the pressure system of `which` by conjugate gradients from the warm start in
+    /// `self.k`, leaving the solution in `self.k` (uncorrected `v`); returns iterations.
+    fn conjugate_gradient(
+        &mut self,
+        step: &Step<'_>,
+        v: &[Vector],
+        which: Solve,
+        tolerance: Real,
+        step_index: u64,
+    ) -> Result<usize> {
+        use faer::matrix_free::conjugate_gradient::{
+            CgError, CgParams, conjugate_gradient, conjugate_gradient_scratch,
+        };
+        let n = v.len();
+        let scale = match which {
+            Solve::Divergence => step.dt,
+            Solve::Density => step.dt * step.dt,
+        };
+        let errors: Vec<Real> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| error_of(step, v, which, i))
+            .collect();
+        let active: Vec<u32> = (0..n as u32)
+            .filter(|&i| errors[i as usize] > 0.0 && self.factor[i as usize] > 0.0)
+            .collect();
+        let m = active.len();
+        if m == 0 {
+            self.k.iter_mut().for_each(|k| *k = 0.0);
+            return Ok(0);
+        }
+        let op = PressureOperator {
+            step,
+            active: &active,
+            scale,
+        };
+        let precond = DiagonalPreconditioner {
+            inverse: active.iter().map(|&i| self.factor[i as usize] / scale).collect(),
+        };
+        let b = faer::Mat::from_fn(m, 1, |r, _| errors[active[r] as usize]);
+        let mut x = faer::Mat::from_fn(m, 1, |r, _| self.k[active[r] as usize]);
+        // The solve's residual is in the error's units; a root-mean-square error at the
+        // tolerance bounds the mean error the Jacobi solve measures.
+        let target = match which {
+            Solve::Divergence => tolerance * step.rho0 / step.dt,
+            Solve::Density => tolerance * step.rho0,
+        };
+        let params = CgParams {
+            abs_tolerance: target * (n as Real).sqrt(),
+            rel_tolerance: 0.0,
+            max_iters: self.params.max_iterations,
+            ..CgParams::default()
+        };
+        let mut mem =
+            faer::dyn_stack::MemBuffer::new(conjugate_gradient_scratch(&precond, &op, 1, faer::Par::Seq));
+        let info = conjugate_gradient(
+            x.as_mut(),
+            &precond,
+            &op,
+            b.as_ref(),
+            params,
+            |_| {},
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut mem),
+        );
+        let iterations = match info {
+            Ok(info) => info.iter_count,
+            Err(CgError::NoConvergence { abs_residual, .. }) => {
+                return Err(SphError::NotConverged {
+                    step: step_index,
+                    solve: match which {
+                        Solve::Divergence => "divergence-free (conjugate gradient)",
+                        Solve::Density => "constant-density (conjugate gradient)",
+                    },
+                    iterations: self.params.max_iterations,
+                    residual: abs_residual / (n as Real).sqrt() / target * tolerance,
+                });
+            }
+            // Rounding can make a semi-definite operator look indefinite: keep the iterate
+            // and let the Jacobi iterations finish the solve.
+            Err(_) => 0,
+        };
+        self.k.iter_mut().for_each(|k| *k = 0.0);
+        for (r, &i) in active.iter().enumerate() {
+            self.k[i as usize] = x[(r, 0)];
+        }
+        Ok(iterations)
     }
 }

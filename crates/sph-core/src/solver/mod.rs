@@ -10,7 +10,7 @@ mod dfsph;
 mod muller;
 mod wcsph;
 
-pub use dfsph::{Dfsph, DfsphParams};
+pub use dfsph::{Dfsph, DfsphParams, PressureSolver};
 pub use muller::{Muller2003, Muller2003Params};
 pub use wcsph::{Wcsph, WcsphParams};
 
