@@ -373,7 +373,8 @@ fn fluid_resting_on_the_floor_has_rest_density_at_the_wall(#[case] solver: Solve
 
 #[test]
 fn fluid_resting_on_a_membrane_has_rest_density_and_stays_above_it() {
-    // A zero-thickness membrane (an unsigned field) across the box at y = 0.2 m, and a
+    // A zero-thickness membrane (an unsigned field, contact at 0.018 m from it) across the
+    // box at y = 0.2 m, and a
     // block resting on it: the membrane's wall term must hold it at rest density.
     let text = r#"{"shape": {"kind": "plane", "point": [0, 0.2, 0], "normal": [0, 1, 0]},
         "shell": true, "thickness": 0.018, "cell_size": 0.02, "restitution": 0.0,

@@ -124,7 +124,8 @@ pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Resu
         .all(|p| scene.container_bounds().contains(p));
     let failure = match outcome {
         Ok(_) if escaped == 0 && inside => None,
-        Ok(_) => Some(format!("{escaped} particles left the container")),
+        Ok(_) if escaped > 0 => Some(format!("{escaped} particles left the container")),
+        Ok(_) => Some("a particle ended outside the container".to_string()),
         Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => Some(e.to_string()),
         Err(e) => return Err(e.into()),
     };
@@ -181,7 +182,7 @@ impl StabilityStudy {
         for (name, limit) in &self.stable_limit {
             t.row([
                 name.to_string(),
-                limit.map_or("none tried".into(), |l| format!("{l:.1e}")),
+                limit.map_or("none stable".into(), |l| format!("{l:.1e}")),
             ]);
         }
         out += &t.to_markdown();

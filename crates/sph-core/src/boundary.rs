@@ -18,18 +18,20 @@ pub struct WallSample {
     pub normal: Vector,
 }
 
-/// Counts of one collision pass over all walls.
+/// Counts of one collision pass, summed over walls: a particle tested against two walls
+/// counts twice in `tested`, and a contact that a later wall's result replaced still
+/// counts in `hits` and `contacts`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BoundaryReport {
     /// Particles tested against some wall (summed over walls).
     pub tested: usize,
     /// Tested particles that were skipped as unable to reach the wall this step.
     pub culled: usize,
-    /// Particles with at least one contact.
+    /// Particles with at least one contact with a wall (per wall).
     pub hits: usize,
     /// Contacts handled, counting every bounce.
     pub contacts: usize,
-    /// Particles that started the step inside a wall (then projected out).
+    /// Particles that started the step inside a wall (per wall; then projected out).
     pub started_inside: usize,
 }
 

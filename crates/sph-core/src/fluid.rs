@@ -106,14 +106,12 @@ impl Fluid {
         self.positions.is_empty()
     }
 
-    /// Adds particles with one velocity; returns the first new id.
+    /// Checks that `count` more particles can be given ids.
     ///
     /// # Errors
-    /// [`SphError::TooLarge`] when ids would run out (2³² - 1 particles ever created), and
-    /// [`SphError::InvalidParameter`] for a non-finite position or velocity.
-    pub fn add(&mut self, positions: &[Point], velocity: Vector) -> Result<u32> {
-        let first = self.next_id;
-        let end = first as u64 + positions.len() as u64;
+    /// [`SphError::TooLarge`] when ids would run out (2³² - 1 particles ever created).
+    pub fn check_room(&self, count: usize) -> Result<()> {
+        let end = self.next_id as u64 + count as u64;
         if end >= u32::MAX as u64 {
             return Err(SphError::TooLarge {
                 what: "particles created",
@@ -121,6 +119,18 @@ impl Fluid {
                 limit: u32::MAX as u64 - 1,
             });
         }
+        Ok(())
+    }
+
+    /// Adds particles with one velocity; returns the first new id.
+    ///
+    /// # Errors
+    /// [`SphError::TooLarge`] when ids would run out (2³² - 1 particles ever created), and
+    /// [`SphError::InvalidParameter`] for a non-finite position or velocity.
+    pub fn add(&mut self, positions: &[Point], velocity: Vector) -> Result<u32> {
+        let first = self.next_id;
+        self.check_room(positions.len())?;
+        let end = first as u64 + positions.len() as u64;
         if let Some(p) = positions.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(SphError::InvalidParameter {
                 name: "position",
@@ -148,7 +158,10 @@ impl Fluid {
         Ok(first)
     }
 
-    /// Keeps the particles for which `keep(i)` is true, preserving order.
+    /// Keeps the particles for which `keep[i]` is true, preserving order.
+    ///
+    /// # Panics
+    /// If `keep` is shorter than the fluid (a broken caller invariant).
     pub fn retain(&mut self, keep: &[bool]) {
         let mut w = 0;
         for r in 0..self.len() {

@@ -12,7 +12,8 @@ pub trait Kernel: Copy + Send + Sync {
     /// The support radius `h`, metres.
     fn support(&self) -> Real;
 
-    /// `W(r)` at distance `r >= 0` (1/m³); zero for `r >= h`.
+    /// `W(r)` at distance `r >= 0` (1/m³); zero for `r >= h`. ([`Viscosity`] is singular
+    /// at `r = 0`, like `1/r`, and returns a huge or infinite value there.)
     fn value(&self, r: Real) -> Real;
 
     /// `W` from the squared distance, for loops that have `r²` already.
@@ -247,7 +248,13 @@ pub enum DensityKernel {
 /// fluid at rest spacing counts as its volume fraction. The continuous integral is 1; the
 /// lattice sum differs by the kernel's quadrature error (about +1% for poly6 at `h = 2s`),
 /// and densities are divided by it so that the rest lattice has the rest density.
+///
+/// Returns NaN for a spacing that is not positive or is below a thousandth of the support
+/// (which no fluid the driver accepts has: its support is a small multiple of the spacing).
 pub fn lattice_sum<K: Kernel>(kernel: &K, s: Real) -> Real {
+    if !(s > 0.0 && kernel.support() / s <= 1e3) {
+        return Real::NAN;
+    }
     let n = (kernel.support() / s).ceil() as i64;
     let mut sum = 0.0;
     for z in -n..=n {
@@ -318,7 +325,7 @@ mod tests {
     }
 
     #[rstest]
-    #[case(Poly6::new(0.08).value(0.0) * 0.0 + 1.0097751668946853, true)]
+    #[case(1.0097751668946853, true)]
     #[case(0.9999724660910431, false)]
     fn lattice_sums_at_twice_the_spacing(#[case] expected: Real, #[case] poly6: bool) {
         // Reference values summed independently (in double precision) at h = 2s.

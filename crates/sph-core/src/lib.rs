@@ -1,5 +1,5 @@
-//! Thinwall's SPH fluid: particles, kernels, neighbour search, explicit pressure solvers
-//! and the step driver, with the walls behind the [`Boundary`] trait.
+//! Thinwall's SPH fluid: particles, kernels, neighbour search, explicit and implicit
+//! pressure solvers and the step driver, with the walls behind the [`Boundary`] trait.
 //!
 //! One number sets the discretisation: the particle spacing (metres), from which the
 //! mass, the support radius `h` and the particle radius follow ([`FluidParams`]). A step

@@ -162,6 +162,8 @@ pub struct Simulation {
     grid: NeighbourGrid,
     wall: WallTable,
     wall_pressure: WallTable,
+    /// The density kernel's rest-lattice sum (see [`lattice_sum`]).
+    lattice: Real,
     density_kernel: DensityKernel,
     wall_volume: Vec<Real>,
     wall_gradient: Vec<Vector>,
@@ -221,8 +223,13 @@ impl Simulation {
             DensityKernel::CubicSpline => WallTable::new(&CubicSpline::new(h), s),
             DensityKernel::Spiky => WallTable::new(&Spiky::new(h), s),
         };
-        let wall = table(density_kernel);
-        let wall_pressure = table(solver.pressure_kernel());
+        let wall = table(density_kernel)?;
+        let lattice = match density_kernel {
+            DensityKernel::Poly6 => lattice_sum(&Poly6::new(h), s),
+            DensityKernel::CubicSpline => lattice_sum(&CubicSpline::new(h), s),
+            DensityKernel::Spiky => lattice_sum(&Spiky::new(h), s),
+        };
+        let wall_pressure = table(solver.pressure_kernel())?;
         Ok(Self {
             config,
             fluid: Fluid::new(),
@@ -232,6 +239,7 @@ impl Simulation {
             grid,
             wall,
             wall_pressure,
+            lattice,
             density_kernel,
             wall_volume: Vec::new(),
             wall_gradient: Vec::new(),
@@ -495,18 +503,33 @@ impl Simulation {
         Ok(self.steps - start)
     }
 
+    /// Emits this step's layers of every nozzle, all or none: on an error neither the
+    /// fluid nor any nozzle's state has changed.
     fn emit(&mut self, dt: Real) -> Result<()> {
         self.scratch.clear();
+        if self.emitters.is_empty() {
+            return Ok(());
+        }
         let s = self.config.fluid.spacing;
-        for k in 0..self.emitters.len() {
+        let saved = self.emitters.clone();
+        let mut batches = Vec::with_capacity(self.emitters.len());
+        for e in &mut self.emitters {
             let before = self.scratch.len();
-            let velocity = self.emitters[k].emit(self.time, dt, s, &mut self.scratch);
-            if self.scratch.len() > before {
-                self.check_capacity(self.scratch.len())?;
-                let new = self.scratch.split_off(before);
-                self.fluid.add(&new, velocity)?;
-                self.scratch.extend_from_slice(&new);
-            }
+            let velocity = e.emit(self.time, dt, s, &mut self.scratch);
+            batches.push((before..self.scratch.len(), velocity));
+        }
+        // Both checks before any particle is added; nozzle positions are finite by
+        // validation, so the adds below cannot fail.
+        let room = self
+            .check_capacity(self.scratch.len())
+            .and_then(|()| self.fluid.check_room(self.scratch.len()));
+        if let Err(e) = room {
+            self.emitters = saved;
+            self.scratch.clear();
+            return Err(e);
+        }
+        for (range, velocity) in &batches {
+            self.fluid.add(&self.scratch[range.clone()], *velocity)?;
         }
         Ok(())
     }
@@ -558,7 +581,7 @@ impl Simulation {
     fn densities_with<K: Kernel>(&mut self, kernel: K) {
         let n = self.fluid.len();
         // Calibrated so that the rest lattice has the rest density exactly.
-        let m = self.config.fluid.mass() / lattice_sum(&kernel, self.config.fluid.spacing);
+        let m = self.config.fluid.mass() / self.lattice;
         let rho0 = self.config.fluid.rest_density;
         let w0 = kernel.value(0.0);
         let x = &self.fluid.positions;
@@ -644,15 +667,16 @@ impl Simulation {
 
     fn remove_escaped(&mut self) -> usize {
         let domain = self.config.domain;
-        let keep: Vec<bool> = self
+        // Counted first: most steps lose nothing and need no mask.
+        let gone = self
             .fluid
             .positions
             .par_iter()
             .with_min_len(4096)
-            .map(|p| domain.contains(p))
-            .collect();
-        let gone = keep.iter().filter(|&&k| !k).count();
+            .filter(|p| !domain.contains(p))
+            .count();
         if gone > 0 {
+            let keep: Vec<bool> = self.fluid.positions.iter().map(|p| domain.contains(p)).collect();
             self.fluid.retain(&keep);
             self.solver.retain(&keep);
         }

@@ -112,7 +112,8 @@ impl Emitter {
         Ok(())
     }
 
-    /// Particles per disc at `spacing` (metres).
+    /// Particles per disc at `spacing` (metres; 0 for a spacing that is not positive or
+    /// is below a ten-thousandth of the radius).
     pub fn disc_size(&self, spacing: Real) -> usize {
         disc(self.radius, spacing, &self.direction.normalize()).len()
     }
@@ -123,8 +124,15 @@ impl Emitter {
     }
 }
 
-/// Offsets of a square lattice of `spacing` inside a disc of `radius` normal to `dir`.
+/// The most lattice steps across a nozzle's radius (a 2·10⁴-wide disc is 3·10⁸ particles).
+const MAX_DISC_STEPS: Real = 1e4;
+
+/// Offsets of a square lattice of `spacing` inside a disc of `radius` normal to `dir`;
+/// empty for a spacing that is not positive or is too small for the radius.
 fn disc(radius: Real, spacing: Real, dir: &Vector) -> Vec<Vector> {
+    if !(spacing > 0.0 && radius / spacing <= MAX_DISC_STEPS) {
+        return Vec::new();
+    }
     // Any unit vector not parallel to dir gives the disc's in-plane axes.
     let helper = if dir.x.abs() < 0.9 {
         Vector::x()
@@ -149,6 +157,13 @@ fn disc(radius: Real, spacing: Real, dir: &Vector) -> Vec<Vector> {
 impl EmitterState {
     pub(crate) fn new(emitter: Emitter, spacing: Real) -> Result<Self> {
         emitter.validate()?;
+        if emitter.radius / spacing > MAX_DISC_STEPS {
+            return Err(SphError::TooLarge {
+                what: "nozzle radius in particle spacings",
+                requested: (emitter.radius / spacing) as u64,
+                limit: MAX_DISC_STEPS as u64,
+            });
+        }
         let direction = emitter.direction.normalize();
         Ok(Self {
             emitter,
@@ -158,8 +173,9 @@ impl EmitterState {
         })
     }
 
-    /// Layers due over the step `[t, t + dt]`: each pushed with its particles already
-    /// advanced by the distance travelled since it left the nozzle.
+    /// Layers due over the step `[t, t + dt]`, placed where they are at the start of the
+    /// step: the step's move then carries each to the distance it has travelled since it
+    /// left the nozzle (a layer may start up to `speed dt` behind the nozzle's disc).
     pub(crate) fn emit(&mut self, t: Real, dt: Real, spacing: Real, out: &mut Vec<Point>) -> Vector {
         let e = &self.emitter;
         let open = (t + dt).min(e.stop) - t.max(e.start);
@@ -167,7 +183,7 @@ impl EmitterState {
             self.travelled += e.speed * open;
             while self.travelled >= spacing {
                 self.travelled -= spacing;
-                let base = e.center + self.direction * self.travelled;
+                let base = e.center + self.direction * (self.travelled - e.speed * dt);
                 out.extend(self.disc.iter().map(|o| base + o));
             }
         }

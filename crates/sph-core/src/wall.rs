@@ -14,6 +14,7 @@
 //! to the density and `∇Z = -A(d) n` to the pressure sums, `A = -dZ/dd` and `n` the unit
 //! normal into the fluid. Both are tabulated once per kernel and interpolated linearly.
 
+use crate::error::{Result, SphError};
 use crate::kernel::{Kernel, lattice_sum};
 use crate::math::Real;
 
@@ -31,9 +32,20 @@ pub struct WallTable {
 
 impl WallTable {
     /// Tabulates the wall terms of `kernel` for particles at `spacing` (metres).
-    pub fn new<K: Kernel>(kernel: &K, spacing: Real) -> Self {
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] for a spacing that is not positive or is below a
+    /// thousandth of the kernel's support.
+    pub fn new<K: Kernel>(kernel: &K, spacing: Real) -> Result<Self> {
         let h = kernel.support();
         let s = spacing;
+        if !(s > 0.0 && h / s <= 1e3) {
+            return Err(SphError::InvalidParameter {
+                name: "spacing",
+                value: s,
+                reason: "must be positive and at least a thousandth of the support radius",
+            });
+        }
         let step = 2.0 * h / SAMPLES as Real;
         let norm = s * s * s / lattice_sum(kernel, s);
         let lateral = (h / s).ceil() as i64;
@@ -66,12 +78,12 @@ impl WallTable {
             volume.push(z * norm);
             slab.push(a * norm);
         }
-        Self {
+        Ok(Self {
             h,
             inv_step: 1.0 / step,
             volume,
             slab,
-        }
+        })
     }
 
     /// The support radius the table was built for, metres.
@@ -135,13 +147,13 @@ mod tests {
                 "poly6",
                 layer_density(&Poly6::new(h), s, 0),
                 layer_density(&Poly6::new(h), s, 1),
-                WallTable::new(&Poly6::new(h), s),
+                WallTable::new(&Poly6::new(h), s).unwrap(),
             ),
             (
                 "cubic",
                 layer_density(&CubicSpline::new(h), s, 0),
                 layer_density(&CubicSpline::new(h), s, 1),
-                WallTable::new(&CubicSpline::new(h), s),
+                WallTable::new(&CubicSpline::new(h), s).unwrap(),
             ),
         ] {
             let first = fluid0 + t.sample(0.5 * s).0;
@@ -152,13 +164,20 @@ mod tests {
         }
     }
 
+    #[test]
+    fn refuses_bad_spacings() {
+        for s in [0.0, -1.0, Real::NAN, 1e-9] {
+            assert!(WallTable::new(&CubicSpline::new(0.08), s).is_err(), "{s}");
+        }
+    }
+
     #[rstest]
     #[case(0.08)]
     #[case(0.5)]
     fn slab_is_minus_the_derivative_of_volume(#[case] h: Real) {
         for t in [
-            WallTable::new(&CubicSpline::new(h), h / 2.0),
-            WallTable::new(&Spiky::new(h), h / 2.0),
+            WallTable::new(&CubicSpline::new(h), h / 2.0).unwrap(),
+            WallTable::new(&Spiky::new(h), h / 2.0).unwrap(),
         ] {
             let mut last = Real::INFINITY;
             for i in 1..200 {

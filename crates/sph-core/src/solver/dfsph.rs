@@ -12,8 +12,13 @@ use crate::math::{Real, Vector};
 use crate::neighbour::NeighbourGrid;
 
 /// Particles with fewer neighbours than this take no part in the divergence solve: at a
-/// free surface the velocity divergence is not a compression error.
-const MIN_NEIGHBOURS_FOR_DIVERGENCE: usize = 20;
+/// free surface the velocity divergence is not a compression error. Walls count with the
+/// neighbours they stand for ([`BULK_NEIGHBOURS`] times the wall volume fraction), so a
+/// particle against a wall is not mistaken for one at a free surface.
+const MIN_NEIGHBOURS_FOR_DIVERGENCE: Real = 20.0;
+
+/// Neighbours of a particle inside a rest lattice at `h = 2s`: 6 + 12 + 8 within `2s`.
+const BULK_NEIGHBOURS: Real = 26.0;
 
 /// Parameters of [`Dfsph`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -60,8 +65,8 @@ impl Default for DfsphParams {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureSolver {
-    /// Relaxed Jacobi on the operator's diagonal, as in the paper; each iteration also
-    /// updates which particles are compressed.
+    /// Jacobi iterations on the operator's diagonal (unrelaxed, as in the paper); each
+    /// iteration also updates which particles are compressed.
     #[default]
     Jacobi,
     /// `faer`'s matrix-free conjugate gradient with a Jacobi preconditioner, on the
@@ -137,6 +142,7 @@ impl Dfsph {
 struct Step<'a> {
     x: &'a [crate::math::Point],
     rho: &'a [Real],
+    wall_volume: &'a [Real],
     wall_gradient: &'a [Vector],
     grid: &'a NeighbourGrid,
     /// `∇W_ij` per pair, in the grid's flat pair order: every sweep of both solves reads
@@ -237,6 +243,7 @@ impl Solver for Dfsph {
         let step = Step {
             x,
             rho: ctx.densities,
+            wall_volume: ctx.wall_volume,
             wall_gradient: ctx.wall_gradient,
             grid,
             grads: &grads,
@@ -252,13 +259,9 @@ impl Solver for Dfsph {
 
     fn reorder(&mut self, order: &[u32]) {
         for a in [&mut self.warm_density, &mut self.warm_divergence] {
-            if a.len() == order.len() {
-                crate::neighbour::permute(a, order);
-            } else {
-                // Particles were added since the last step: start them cold.
-                a.resize(order.len(), 0.0);
-                crate::neighbour::permute(a, order);
-            }
+            // Particles added since the last step start cold.
+            a.resize(order.len(), 0.0);
+            crate::neighbour::permute(a, order);
         }
     }
 
@@ -317,7 +320,8 @@ impl Dfsph {
                     sq += g.norm_squared();
                 }
                 let d = sum.norm_squared() + sq;
-                *f = if d > 1e-9 * step.m * step.m { 1.0 / d } else { 0.0 };
+                // D vanishes only for a particle with neither neighbours nor walls.
+                *f = if d > 0.0 && d.is_finite() { 1.0 / d } else { 0.0 };
             });
 
         let mut stats = SolverStats::default();
@@ -457,7 +461,14 @@ fn error_of(step: &Step<'_>, v: &[Vector], which: Solve, i: usize) -> Real {
     let rate = step.compression_rate(i, v);
     match which {
         Solve::Divergence => {
-            if step.grid.neighbours(i).len() < MIN_NEIGHBOURS_FOR_DIVERGENCE {
+            let wall = if step.wall_volume.is_empty() {
+                0.0
+            } else {
+                step.wall_volume[i]
+            };
+            if (step.grid.neighbours(i).len() as Real) + BULK_NEIGHBOURS * wall
+                < MIN_NEIGHBOURS_FOR_DIVERGENCE
+            {
                 0.0
             } else {
                 rate.max(0.0)
