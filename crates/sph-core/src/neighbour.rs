@@ -12,7 +12,7 @@ use crate::math::{Bounds, Point, Real};
 
 /// Particles per chunk of neighbour lists (a power of two).
 const CHUNK_SHIFT: usize = 9;
-const CHUNK: usize = 1 << CHUNK_SHIFT;
+pub(crate) const CHUNK: usize = 1 << CHUNK_SHIFT;
 
 /// The most cells a neighbour grid may have (its index table is 4 bytes a cell).
 pub const MAX_CELLS: u64 = 1 << 28;
@@ -302,10 +302,45 @@ impl NeighbourGrid {
         base + offsets[k] as usize..base + offsets[k + 1] as usize
     }
 
+    /// Splits a per-pair array (of [`pair_count`](Self::pair_count) entries) into one
+    /// slice per chunk of particles, with the first particle of each, so per-pair data
+    /// can be filled in parallel: the slice of the chunk starting at particle `i0` begins
+    /// at pair `pair_range(i0).start`.
+    ///
+    /// # Panics
+    /// If `pairs` does not have [`pair_count`](Self::pair_count) entries.
+    pub fn split_pairs<'a, T>(&self, pairs: &'a mut [T]) -> Vec<(usize, &'a mut [T])> {
+        assert_eq!(pairs.len(), self.pair_count(), "per-pair array length");
+        let mut out = Vec::with_capacity(self.lists.len());
+        let mut rest = pairs;
+        for (c, lists) in self.lists.iter().enumerate() {
+            let (head, tail) = rest.split_at_mut(lists.indices.len());
+            out.push((c * CHUNK, head));
+            rest = tail;
+        }
+        out
+    }
+
     /// The total number of neighbour pairs (each counted from both sides).
     pub fn pair_count(&self) -> usize {
         self.lists.iter().map(|c| c.indices.len()).sum()
     }
+}
+
+/// Reorders `data` by `order` like [`permute`], through `scratch` (reused between calls,
+/// so a step allocates nothing once the buffers have grown).
+///
+/// # Panics
+/// If the lengths differ (a broken caller invariant).
+pub fn permute_with<T: Copy + Default + Send + Sync>(data: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    assert_eq!(data.len(), order.len(), "permutation length");
+    scratch.resize(order.len(), T::default());
+    scratch
+        .par_iter_mut()
+        .zip(order.par_iter())
+        .with_min_len(4096)
+        .for_each(|(out, &o)| *out = data[o as usize]);
+    std::mem::swap(data, scratch);
 }
 
 /// Reorders `data` by `order` (sorted slot `k` takes `data[order[k]]`).

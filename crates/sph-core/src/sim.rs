@@ -10,7 +10,7 @@ use crate::error::{BlowUpReason, Result, SphError, positive};
 use crate::fluid::{Fluid, FluidParams};
 use crate::kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, lattice_sum};
 use crate::math::{Bounds, Point, Real, Vector};
-use crate::neighbour::{NeighbourGrid, permute};
+use crate::neighbour::{NeighbourGrid, permute_with};
 use crate::solver::{Solver, SolverContext, SolverStats};
 use crate::source::{Emitter, EmitterState, block};
 use crate::wall::WallTable;
@@ -171,7 +171,11 @@ pub struct Simulation {
     steps: u64,
     prepared: bool,
     scratch: Vec<Point>,
+    scratch_points: Vec<Point>,
+    scratch_ids: Vec<u32>,
     saved_velocities: Vec<Vector>,
+    /// Whether the density and pressure kernels are the same, so one table serves both.
+    same_tables: bool,
 }
 
 impl Simulation {
@@ -230,6 +234,7 @@ impl Simulation {
             DensityKernel::Spiky => lattice_sum(&Spiky::new(h), s),
         };
         let wall_pressure = table(solver.pressure_kernel())?;
+        let same_tables = density_kernel == solver.pressure_kernel();
         Ok(Self {
             config,
             fluid: Fluid::new(),
@@ -247,7 +252,10 @@ impl Simulation {
             steps: 0,
             prepared: false,
             scratch: Vec::new(),
+            scratch_points: Vec::new(),
+            scratch_ids: Vec::new(),
             saved_velocities: Vec::new(),
+            same_tables,
         })
     }
 
@@ -399,11 +407,11 @@ impl Simulation {
         }
 
         // Sort by cell and build the lists.
-        let order = self.grid.sort(&self.fluid.positions)?.to_vec();
-        permute(&mut self.fluid.positions, &order);
-        permute(&mut self.fluid.velocities, &order);
-        permute(&mut self.fluid.ids, &order);
-        self.solver.reorder(&order);
+        let order = self.grid.sort(&self.fluid.positions)?;
+        permute_with(&mut self.fluid.positions, order, &mut self.scratch_points);
+        permute_with(&mut self.fluid.velocities, order, &mut self.saved_velocities);
+        permute_with(&mut self.fluid.ids, order, &mut self.scratch_ids);
+        self.solver.reorder(order);
         self.grid.build_lists(&self.fluid.positions);
         let t_density = Instant::now();
         report.timings.neighbours = (t_density - t_sort).as_secs_f64();
@@ -546,6 +554,7 @@ impl Simulation {
         let h = self.config.fluid.support();
         let boundary = &*self.boundary;
         let wall = &self.wall;
+        let same_tables = self.same_tables;
         let wall_pressure = &self.wall_pressure;
         self.wall_volume
             .par_iter_mut()
@@ -559,8 +568,14 @@ impl Simulation {
                 let mut open = 1.0;
                 let mut gs = Vector::zeros();
                 boundary.for_each_wall(p, h, &mut |w| {
-                    let z = wall.sample(w.distance).0.min(1.0);
-                    let gk = -w.normal * wall_pressure.sample(w.distance).1;
+                    let (z, slab) = wall.sample(w.distance);
+                    let z = z.min(1.0);
+                    let slab = if same_tables {
+                        slab
+                    } else {
+                        wall_pressure.sample(w.distance).1
+                    };
+                    let gk = -w.normal * slab;
                     gs = gs * (1.0 - z) + gk * open;
                     open *= 1.0 - z;
                 });

@@ -17,6 +17,9 @@ use crate::neighbour::NeighbourGrid;
 /// particle against a wall is not mistaken for one at a free surface.
 const MIN_NEIGHBOURS_FOR_DIVERGENCE: Real = 20.0;
 
+/// Particles per chunk of the neighbour lists (see [`NeighbourGrid::split_pairs`]).
+const NEIGHBOUR_CHUNK: usize = crate::neighbour::CHUNK;
+
 /// Neighbours of a particle inside a rest lattice at `h = 2s`: 6 + 12 + 8 within `2s`.
 const BULK_NEIGHBOURS: Real = 26.0;
 
@@ -234,12 +237,18 @@ impl Solver for Dfsph {
         let (x, grid) = (ctx.positions, ctx.neighbours);
         // Taken out of `self` while the solves borrow it mutably; put back after.
         let mut grads = std::mem::take(&mut self.grads);
-        grads.clear();
-        grads.par_extend((0..n).into_par_iter().with_min_len(256).flat_map_iter(|i| {
-            grid.neighbours(i)
-                .iter()
-                .map(move |&j| kernel.gradient(&(x[i] - x[j as usize])))
-        }));
+        grads.resize(grid.pair_count(), Vector::zeros());
+        grid.split_pairs(&mut grads)
+            .into_par_iter()
+            .for_each(|(first, out)| {
+                let mut k = 0;
+                for i in first..(first + NEIGHBOUR_CHUNK).min(n) {
+                    for &j in grid.neighbours(i) {
+                        out[k] = kernel.gradient(&(x[i] - x[j as usize]));
+                        k += 1;
+                    }
+                }
+            });
         let step = Step {
             x,
             rho: ctx.densities,
