@@ -533,3 +533,110 @@ fn runs_are_bitwise_reproducible_for_any_thread_count(#[case] mode: ModeName) {
     assert_eq!(one, final_state(2, mode), "1 vs 2 threads");
     assert_eq!(one, final_state(2, mode), "the same run twice");
 }
+
+/// A DFSPH dam break with a nozzle pouring into it: warm starts and nozzle state both
+/// matter for a bitwise resume.
+fn poured_dam() -> Simulation {
+    let mut sim = small_dam(dfsph(), 2e-3).build().unwrap();
+    sim.add_emitter(Emitter {
+        center: Point::new(0.45, 0.5, 0.16),
+        direction: Vector::new(0.0, -1.0, 0.0),
+        radius: 0.04,
+        speed: 1.0,
+        start: 0.0,
+        stop: Real::INFINITY,
+    })
+    .unwrap();
+    sim
+}
+
+fn bits(sim: &Simulation) -> Vec<(u32, [u64; 6])> {
+    let f = sim.fluid();
+    (0..f.len())
+        .map(|i| {
+            let (p, v) = (f.positions[i], f.velocities[i]);
+            (f.ids[i], [p.x, p.y, p.z, v.x, v.y, v.z].map(f64::to_bits))
+        })
+        .collect()
+}
+
+#[test]
+fn a_restored_snapshot_continues_bitwise() {
+    let mut straight = poured_dam();
+    for _ in 0..40 {
+        straight.step().unwrap();
+    }
+    let mut first = poured_dam();
+    for _ in 0..20 {
+        first.step().unwrap();
+    }
+    let snapshot = first.snapshot();
+    assert!(
+        snapshot
+            .solver_state
+            .iter()
+            .all(|a| a.len() == snapshot.positions.len())
+    );
+    let mut resumed = poured_dam();
+    resumed.restore(snapshot).unwrap();
+    for _ in 0..20 {
+        resumed.step().unwrap();
+    }
+    assert_eq!(resumed.steps(), straight.steps());
+    assert_eq!(resumed.time().to_bits(), straight.time().to_bits());
+    assert!(
+        straight.fluid().len() > first.fluid().len(),
+        "the nozzle kept pouring"
+    );
+    assert_eq!(bits(&resumed), bits(&straight));
+}
+
+#[test]
+fn snapshots_that_do_not_fit_are_refused() {
+    let mut sim = poured_dam();
+    sim.step().unwrap();
+    let good = sim.snapshot();
+    let mut other = small_dam(wcsph(), 5e-4).build().unwrap();
+    let e = other.restore(good.clone()).unwrap_err().to_string();
+    assert!(e.contains("solver"), "{e}");
+    let mut fresh = poured_dam();
+    let mut s = good.clone();
+    s.velocities.pop();
+    assert!(fresh.restore(s).unwrap_err().to_string().contains("velocities"));
+    let mut s = good.clone();
+    s.ids[1] = s.ids[0];
+    assert!(fresh.restore(s).unwrap_err().to_string().contains("unique"));
+    let mut s = good.clone();
+    s.positions[3].x = Real::NAN;
+    assert!(fresh.restore(s).unwrap_err().to_string().contains("finite"));
+    let mut s = good.clone();
+    s.solver_state[0].push(0.0);
+    assert!(fresh.restore(s).is_err());
+    let mut s = good;
+    s.emitters.clear();
+    assert!(fresh.restore(s).unwrap_err().to_string().contains("nozzles"));
+    // A refused snapshot leaves the simulation as it was.
+    assert_eq!(fresh.steps(), 0);
+    assert!(fresh.fluid().len() == 512);
+}
+
+#[test]
+fn motion_start_is_where_each_particle_began_its_move() {
+    let mut sim = poured_dam();
+    assert!(sim.motion_start().is_none());
+    sim.track_motion(true);
+    for _ in 0..5 {
+        sim.step().unwrap();
+    }
+    let start = sim.motion_start().unwrap().to_vec();
+    let f = sim.fluid();
+    assert_eq!(start.len(), f.len());
+    let dt = 2e-3;
+    // Without a wall in the way a particle moves by v dt; next to one it moves less.
+    let moved = (0..f.len())
+        .filter(|&i| ((f.positions[i] - start[i]) - f.velocities[i] * dt).norm() < 1e-12)
+        .count();
+    assert!(moved > f.len() / 2, "{moved} of {}", f.len());
+    sim.track_motion(false);
+    assert!(sim.motion_start().is_none());
+}

@@ -75,10 +75,12 @@ impl TryFrom<[f64; 3]> for Vec3 {
 }
 
 impl Vec3 {
-    fn point(&self) -> Point {
+    /// As a point, metres.
+    pub fn point(&self) -> Point {
         Point::from(self.0)
     }
-    fn vector(&self) -> Vector {
+    /// As a vector.
+    pub fn vector(&self) -> Vector {
         Vector::from(self.0)
     }
 }
@@ -195,7 +197,7 @@ impl ShapeDesc {
     }
 
     /// Checks that exactly the kind's fields are set; the message names the field.
-    fn check(&self) -> std::result::Result<(), (String, String)> {
+    pub(crate) fn check(&self) -> std::result::Result<(), (String, String)> {
         let wanted = Self::fields(self.kind);
         let present = self.present();
         if let Some(extra) = present.iter().find(|f| !wanted.contains(f)) {
@@ -226,6 +228,9 @@ fn default_cell_size() -> Positive {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodyDesc {
+    /// A name for reports (scenes count leaks per body by it); optional.
+    #[serde(default)]
+    pub name: Option<String>,
     /// The geometry.
     pub shape: ShapeDesc,
     /// Solid outside the shape (a container).
@@ -255,7 +260,7 @@ pub struct BodyDesc {
 }
 
 impl NonNegative {
-    fn zero() -> Self {
+    pub(crate) fn zero() -> Self {
         Self(0.0)
     }
 }
@@ -391,6 +396,16 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             let shape = if desc.invert { shape.inverted() } else { shape };
             if desc.invert && desc.shell {
                 return Err(invalid("invert", "a shell has no inside to invert".into()));
+            }
+            if let Shape::Cuboid { min, max } = &shape
+                && !desc.shell
+                && (0..3).any(|a| min[a] == max[a])
+            {
+                return Err(invalid(
+                    "shell",
+                    "a flat box (a rectangle) has no inside and cannot bound a solid; set \"shell\": true"
+                        .into(),
+                ));
             }
             let inner_bounds = match &shape {
                 Shape::Invert(inner) => inner.bounds(),

@@ -23,13 +23,13 @@ pub enum HarnessError {
         error: sdf_grid::SdfError,
     },
     /// Building a grid failed.
-    #[error("{0}")]
+    #[error(transparent)]
     Grid(#[from] sdf_grid::SdfError),
     /// A collision body or step was refused.
-    #[error("{0}")]
+    #[error(transparent)]
     Collide(#[from] collide_core::CollideError),
     /// The fluid solver refused a parameter or the run blew up.
-    #[error("{0}")]
+    #[error(transparent)]
     Sph(#[from] sph_core::SphError),
     /// A file whose name says neither OBJ nor STL.
     #[error("{}: unknown mesh format (expected a .obj or .stl file)", .0.display())]

@@ -23,12 +23,19 @@
 //! ```
 
 pub mod body;
+pub mod checkpoint;
 pub mod collide_accuracy;
 pub mod dam_break;
 pub mod error;
+pub mod frames;
 pub mod io;
+pub mod leaks;
+pub mod locate;
+pub mod plot;
 pub mod probe;
 pub mod reference;
+pub mod run;
+pub mod scene;
 pub mod sdf_accuracy;
 pub mod stability;
 pub mod table;

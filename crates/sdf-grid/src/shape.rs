@@ -21,7 +21,8 @@ pub enum Shape {
         /// Radius, metres.
         radius: Real,
     },
-    /// An axis-aligned box.
+    /// An axis-aligned box; flat on one axis (`min == max` there), a rectangle, whose
+    /// distance is unsigned and which only a shell can use.
     Cuboid {
         /// Lowest corner.
         min: Point,
@@ -104,9 +105,12 @@ impl Shape {
                 }
             }
             Shape::Cuboid { min, max } => {
-                if !finite_p(min) || !finite_p(max) || (0..3).any(|a| max[a] <= min[a]) {
+                // A box flat on one axis is a rectangle: a membrane's shape.
+                let flat = (0..3).filter(|&a| max[a] == min[a]).count();
+                if !finite_p(min) || !finite_p(max) || (0..3).any(|a| max[a] < min[a]) || flat > 1 {
                     return bad(format!(
-                        "box needs finite corners with max > min on every axis, got {min:?}..{max:?}"
+                        "box needs finite corners with max > min on every axis (or on two, for a \
+                         flat rectangle), got {min:?}..{max:?}"
                     ));
                 }
             }
@@ -281,6 +285,25 @@ mod tests {
             max: Point::new(1.0, 1.0, 1.0),
         };
         assert!((s.distance(&p) - d).abs() < 1e-15);
+    }
+
+    #[rstest]
+    #[case(Point::new(0.0, 0.0, 0.0), 0.0)]
+    #[case(Point::new(0.3, 0.5, -0.2), 0.5)]
+    #[case(Point::new(2.0, -1.0, 0.0), 2.0f64.sqrt())]
+    #[case(Point::new(1.0, 0.0, 1.5), 0.5)]
+    fn flat_rectangle(#[case] p: Point, #[case] d: Real) {
+        let s = Shape::Cuboid {
+            min: Point::new(-1.0, 0.0, -1.0),
+            max: Point::new(1.0, 0.0, 1.0),
+        };
+        s.validate().unwrap();
+        assert!((s.distance(&p) - d).abs() < 1e-15, "{}", s.distance(&p));
+        let line = Shape::Cuboid {
+            min: Point::new(0.0, 0.0, -1.0),
+            max: Point::new(0.0, 0.0, 1.0),
+        };
+        assert!(line.validate().is_err());
     }
 
     #[rstest]

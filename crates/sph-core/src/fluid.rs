@@ -96,6 +96,68 @@ impl Fluid {
         Self::default()
     }
 
+    /// A fluid from saved arrays (see [`Simulation::snapshot`](crate::Simulation::snapshot)):
+    /// all of one length, finite, with unique ids below `next_id`.
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] naming the first array or value that breaks those rules.
+    pub fn from_parts(
+        positions: Vec<Point>,
+        velocities: Vec<Vector>,
+        densities: Vec<Real>,
+        ids: Vec<u32>,
+        next_id: u32,
+    ) -> Result<Self> {
+        let n = positions.len();
+        let bad = |name, value: Real, reason| SphError::InvalidParameter { name, value, reason };
+        for (name, len) in [
+            ("velocities", velocities.len()),
+            ("densities", densities.len()),
+            ("ids", ids.len()),
+        ] {
+            if len != n {
+                return Err(bad(name, len as Real, "must have one entry a particle"));
+            }
+        }
+        if let Some(p) = positions.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(bad(
+                "position",
+                p.iter().copied().find(|c| !c.is_finite()).unwrap_or(Real::NAN),
+                "must be finite",
+            ));
+        }
+        if let Some(v) = velocities.iter().find(|v| !v.iter().all(|c| c.is_finite())) {
+            return Err(bad(
+                "velocity",
+                v.iter().copied().find(|c| !c.is_finite()).unwrap_or(Real::NAN),
+                "must be finite",
+            ));
+        }
+        if let Some(d) = densities.iter().find(|d| !d.is_finite()) {
+            return Err(bad("density", *d, "must be finite"));
+        }
+        let mut seen = vec![false; next_id as usize];
+        for &id in &ids {
+            match seen.get_mut(id as usize) {
+                None => return Err(bad("id", id as Real, "must be below the next id")),
+                Some(true) => return Err(bad("id", id as Real, "must be unique")),
+                Some(s) => *s = true,
+            }
+        }
+        Ok(Self {
+            positions,
+            velocities,
+            densities,
+            ids,
+            next_id,
+        })
+    }
+
+    /// The id the next particle added will get (one more than any id handed out).
+    pub fn next_id(&self) -> u32 {
+        self.next_id
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.positions.len()

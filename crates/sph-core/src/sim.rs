@@ -176,6 +176,36 @@ pub struct Simulation {
     saved_velocities: Vec<Vector>,
     /// Whether the density and pressure kernels are the same, so one table serves both.
     same_tables: bool,
+    /// Positions at the start of the last step's move, in particle order, when tracked.
+    motion_start: Option<Vec<Point>>,
+}
+
+/// A simulation's whole state between two steps: enough to continue it bitwise in a new
+/// [`Simulation`] built from the same configuration, solver, walls and emitters.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Snapshot {
+    /// Simulated time, seconds.
+    pub time: Real,
+    /// Steps taken.
+    pub steps: u64,
+    /// Whether particles inside walls were already projected out.
+    pub prepared: bool,
+    /// The id the next new particle gets.
+    pub next_id: u32,
+    /// Positions, metres, in particle order.
+    pub positions: Vec<Point>,
+    /// Velocities, m/s.
+    pub velocities: Vec<Vector>,
+    /// Densities of the last step, kg/m³.
+    pub densities: Vec<Real>,
+    /// Stable particle ids.
+    pub ids: Vec<u32>,
+    /// Each nozzle's distance travelled since its last layer, metres.
+    pub emitters: Vec<Real>,
+    /// The solver's name, checked on restore.
+    pub solver: String,
+    /// The solver's per-particle state (see [`Solver::state`]).
+    pub solver_state: Vec<Vec<Real>>,
 }
 
 impl Simulation {
@@ -256,6 +286,7 @@ impl Simulation {
             scratch_ids: Vec::new(),
             saved_velocities: Vec::new(),
             same_tables,
+            motion_start: None,
         })
     }
 
@@ -290,6 +321,99 @@ impl Simulation {
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Keeps (or stops keeping) each particle's position at the start of the step's move,
+    /// so that an observer can check the segment every particle travelled (leak counting).
+    /// Costs one copy of the positions a step.
+    pub fn track_motion(&mut self, on: bool) {
+        self.motion_start = on.then(Vec::new);
+    }
+
+    /// Where each particle started the last step's move, metres, in the same order as
+    /// [`fluid`](Self::fluid)'s arrays: `None` unless [`track_motion`](Self::track_motion)
+    /// is on and a step has moved particles. Particles emitted in that step start at the
+    /// nozzle.
+    pub fn motion_start(&self) -> Option<&[Point]> {
+        self.motion_start
+            .as_deref()
+            .filter(|m| m.len() == self.fluid.len() && !m.is_empty())
+    }
+
+    /// The state between steps, to save and [`restore`](Self::restore) later.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            time: self.time,
+            steps: self.steps,
+            prepared: self.prepared,
+            next_id: self.fluid.next_id(),
+            positions: self.fluid.positions.clone(),
+            velocities: self.fluid.velocities.clone(),
+            densities: self.fluid.densities.clone(),
+            ids: self.fluid.ids.clone(),
+            emitters: self.emitters.iter().map(EmitterState::travelled).collect(),
+            solver: self.solver.name().to_string(),
+            solver_state: self.solver.state(),
+        }
+    }
+
+    /// Continues from `snapshot`. The simulation must have been built like the one that
+    /// took it (the same configuration, solver, walls and nozzles); what can be checked is.
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] for a snapshot of another solver, another number of
+    /// nozzles, a non-finite time, or particle arrays that do not fit together; the
+    /// simulation is unchanged then.
+    pub fn restore(&mut self, snapshot: Snapshot) -> Result<()> {
+        let bad = |name, value: Real, reason| SphError::InvalidParameter { name, value, reason };
+        if snapshot.solver != self.solver.name() {
+            return Err(bad(
+                "snapshot solver",
+                Real::NAN,
+                "must be the simulation's solver",
+            ));
+        }
+        if snapshot.emitters.len() != self.emitters.len() {
+            return Err(bad(
+                "snapshot nozzles",
+                snapshot.emitters.len() as Real,
+                "must match the simulation's nozzles",
+            ));
+        }
+        if !snapshot.time.is_finite() || snapshot.time < 0.0 {
+            return Err(bad(
+                "snapshot time",
+                snapshot.time,
+                "must be finite and non-negative",
+            ));
+        }
+        if let Some(t) = snapshot.emitters.iter().find(|t| !t.is_finite() || **t < 0.0) {
+            return Err(bad(
+                "snapshot nozzle travel",
+                *t,
+                "must be finite and non-negative",
+            ));
+        }
+        self.check_capacity(snapshot.positions.len().saturating_sub(self.fluid.len()))?;
+        let fluid = Fluid::from_parts(
+            snapshot.positions,
+            snapshot.velocities,
+            snapshot.densities,
+            snapshot.ids,
+            snapshot.next_id,
+        )?;
+        self.solver.set_state(snapshot.solver_state, fluid.len())?;
+        self.fluid = fluid;
+        for (e, t) in self.emitters.iter_mut().zip(snapshot.emitters) {
+            e.set_travelled(t);
+        }
+        self.time = snapshot.time;
+        self.steps = snapshot.steps;
+        self.prepared = snapshot.prepared;
+        if let Some(m) = &mut self.motion_start {
+            m.clear();
+        }
+        Ok(())
     }
 
     /// The speed bound of blow-up detection, m/s.
@@ -464,6 +588,9 @@ impl Simulation {
         let t_collide = Instant::now();
         report.timings.forces = (t_collide - t_forces).as_secs_f64();
 
+        if let Some(m) = &mut self.motion_start {
+            m.clone_from(&self.fluid.positions);
+        }
         report.boundary = self
             .boundary
             .advance(&mut self.fluid.positions, &mut self.fluid.velocities, dt)
@@ -694,6 +821,10 @@ impl Simulation {
             let keep: Vec<bool> = self.fluid.positions.iter().map(|p| domain.contains(p)).collect();
             self.fluid.retain(&keep);
             self.solver.retain(&keep);
+            if let Some(m) = &mut self.motion_start {
+                let mut k = keep.iter();
+                m.retain(|_| *k.next().expect("one flag a particle"));
+            }
         }
         gone
     }

@@ -155,6 +155,16 @@ fn disc(radius: Real, spacing: Real, dir: &Vector) -> Vec<Vector> {
 }
 
 impl EmitterState {
+    /// Distance travelled since the last layer, metres (the state a snapshot keeps).
+    pub(crate) fn travelled(&self) -> Real {
+        self.travelled
+    }
+
+    /// Restores [`travelled`](Self::travelled).
+    pub(crate) fn set_travelled(&mut self, travelled: Real) {
+        self.travelled = travelled;
+    }
+
     pub(crate) fn new(emitter: Emitter, spacing: Real) -> Result<Self> {
         emitter.validate()?;
         if emitter.radius / spacing > MAX_DISC_STEPS {

@@ -50,6 +50,24 @@ enum Command {
         output: PathBuf,
     },
     /// Reproduce the paper's Table 1 (and its membrane variant): table1.{json,csv,md}.
+    /// Runs a scene: frames, checkpoints and `summary.json` in the output directory.
+    Run {
+        /// The scene file; without one, the built-in scene: fluid poured from a pipe onto
+        /// a thin membrane (`scenes/pipe_membrane.json`).
+        scene: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Continue the interrupted run in this directory from its last checkpoint.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "overwrite"])]
+        resume: Option<PathBuf>,
+        /// Replace an earlier run's files in the output directory.
+        #[arg(long)]
+        overwrite: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     Table1 {
         /// Output directory.
         #[arg(long, default_value = "results")]
@@ -136,6 +154,63 @@ where
                 output.display()
             );
         }
+        Command::Run {
+            scene,
+            out,
+            resume,
+            overwrite,
+            quiet,
+        } => {
+            let bar = progress_bar(quiet);
+            let mut observe = |p: &harness::run::Progress| {
+                bar.set_length((p.duration * 1000.0).round() as u64);
+                bar.set_position((p.time * 1000.0).round() as u64);
+                let rate = if p.wall_seconds > 0.0 {
+                    p.steps as f64 / p.wall_seconds
+                } else {
+                    0.0
+                };
+                bar.set_message(format!(
+                    "t {:.3}/{:.3} s, {} steps ({rate:.0}/s), {} particles, {} frames, {} leaked",
+                    p.time, p.duration, p.steps, p.particles, p.frames, p.leaked
+                ));
+                harness::run::Flow::Continue
+            };
+            let (summary, dir) = match resume {
+                Some(dir) => (harness::run::resume(&dir, &mut observe), dir),
+                None => {
+                    let loaded = match &scene {
+                        Some(path) => harness::scene::LoadedScene::load(path)?,
+                        None => harness::scene::LoadedScene::from_text(
+                            BUILT_IN_SCENE.to_string(),
+                            std::path::Path::new("scenes/pipe_membrane.json (built in)"),
+                            std::path::Path::new("."),
+                        )?,
+                    };
+                    let options = harness::run::RunOptions { overwrite };
+                    (harness::run::run(&loaded, &out, options, &mut observe), out)
+                }
+            };
+            bar.finish_and_clear();
+            let summary = summary.with_context(|| format!("run in {}", dir.display()))?;
+            eprintln!(
+                "{}: {} steps, {:.3} s simulated in {:.1} s, {} particles, {} leaked ({}), {} frames in {}",
+                summary.scene,
+                summary.steps,
+                summary.simulated_time,
+                summary.wall_time,
+                summary.particles,
+                summary.leaked_total,
+                summary
+                    .leaked
+                    .iter()
+                    .map(|l| format!("{}: {}", l.body, l.particles))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                summary.frames,
+                dir.display()
+            );
+        }
         Command::Table1 { out } => {
             let t = table1::run(&table1::Setup::default()).context("table 1")?;
             harness::io::write_string(&out.join("table1.csv"), &t.to_csv())?;
@@ -173,6 +248,20 @@ where
 }
 
 /// Writes a study's results as `out/stem.json` and `out/stem.md`, and prints the table.
+/// The scene `thinwall run` runs without arguments.
+const BUILT_IN_SCENE: &str = include_str!("../../../scenes/pipe_membrane.json");
+
+fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:30} {elapsed_precise} {msg}") {
+        bar.set_style(style);
+    }
+    bar
+}
+
 fn write_study<T: serde::Serialize>(
     out: &std::path::Path,
     stem: &str,

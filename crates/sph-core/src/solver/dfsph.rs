@@ -25,6 +25,7 @@ const BULK_NEIGHBOURS: Real = 26.0;
 
 /// Parameters of [`Dfsph`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DfsphParams {
     /// Tolerance of the constant-density solve: the mean predicted compression, relative
     /// to the rest density (1e-3 is 0.1%).
@@ -272,6 +273,35 @@ impl Solver for Dfsph {
             a.resize(order.len(), 0.0);
             crate::neighbour::permute(a, order);
         }
+    }
+
+    fn state(&self) -> Vec<Vec<Real>> {
+        vec![self.warm_density.clone(), self.warm_divergence.clone()]
+    }
+
+    fn set_state(&mut self, state: Vec<Vec<Real>>, particles: usize) -> Result<()> {
+        let bad = |value: Real, reason| SphError::InvalidParameter {
+            name: "dfsph state",
+            value,
+            reason,
+        };
+        let [density, divergence]: [Vec<Real>; 2] = state.try_into().map_err(|s: Vec<Vec<Real>>| {
+            bad(s.len() as Real, "must hold two arrays (density, divergence)")
+        })?;
+        for a in [&density, &divergence] {
+            if !a.is_empty() && a.len() != particles {
+                return Err(bad(
+                    a.len() as Real,
+                    "arrays must be empty or one value a particle",
+                ));
+            }
+            if let Some(v) = a.iter().find(|v| !v.is_finite()) {
+                return Err(bad(*v, "must be finite"));
+            }
+        }
+        self.warm_density = density;
+        self.warm_divergence = divergence;
+        Ok(())
     }
 
     fn retain(&mut self, keep: &[bool]) {

@@ -98,6 +98,32 @@ pub trait Solver: Send + Sync {
     fn retain(&mut self, keep: &[bool]) {
         let _ = keep;
     }
+
+    /// Per-particle state carried from step to step (warm starts), one array per
+    /// quantity, each in particle order or empty; empty for solvers that carry none.
+    /// [`Simulation::snapshot`](crate::Simulation::snapshot) saves it so that a resumed
+    /// run continues bitwise.
+    fn state(&self) -> Vec<Vec<Real>> {
+        Vec::new()
+    }
+
+    /// Restores what [`state`](Self::state) returned, for `particles` particles.
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`](crate::SphError::InvalidParameter) when the arrays
+    /// do not match this solver or the particle count.
+    fn set_state(&mut self, state: Vec<Vec<Real>>, particles: usize) -> Result<()> {
+        let _ = particles;
+        if state.is_empty() {
+            Ok(())
+        } else {
+            Err(crate::SphError::InvalidParameter {
+                name: "solver state",
+                value: state.len() as Real,
+                reason: "this solver carries no state between steps",
+            })
+        }
+    }
 }
 
 /// The solvers known by name.

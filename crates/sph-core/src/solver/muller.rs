@@ -11,6 +11,7 @@ use crate::math::{Real, Vector};
 
 /// Parameters of [`Muller2003`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Muller2003Params {
     /// Gas stiffness `k` in `p = k (rho - rho0)`, m²/s² (its square root is the speed of sound).
     pub stiffness: Real,

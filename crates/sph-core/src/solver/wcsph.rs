@@ -11,6 +11,7 @@ use crate::math::{Real, Vector};
 
 /// Parameters of [`Wcsph`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct WcsphParams {
     /// Speed of sound `c`, m/s: the stiffness is `B = rho0 c² / gamma`. About ten times
     /// the fastest flow keeps density errors near 1%.

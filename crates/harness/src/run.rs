@@ -1,0 +1,485 @@
+//! Runs a scene into a directory: frames at the scene's frame rate, a checkpoint with each
+//! frame, geometric leak counts, and a `summary.json` at the end, also when the run fails.
+//!
+//! A run directory holds `scene.json` (the scene as run), `frame_NNNNN.vtk` / `.ply`,
+//! `frames.pvd` (the frames with their times, for ParaView), `checkpoint.bin` and
+//! `summary.json`. [`resume`] continues from the last checkpoint: a killed run loses at
+//! most one frame interval, and the resumed run is bitwise the run that was not killed.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use sph_core::{BoundaryReport, Real, Simulation, StepTimings};
+
+use crate::error::{HarnessError, Result};
+use crate::frames::{FrameData, FrameFormat, write_frame};
+use crate::leaks::{LeakCounter, LeakOptions};
+use crate::scene::LoadedScene;
+
+/// Files of a run directory.
+pub const SCENE_FILE: &str = "scene.json";
+/// The checkpoint.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+/// The summary.
+pub const SUMMARY_FILE: &str = "summary.json";
+/// The ParaView collection of the VTK frames.
+pub const PVD_FILE: &str = "frames.pvd";
+
+/// Where a run stands, reported after every step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Progress {
+    /// Simulated time, seconds.
+    pub time: Real,
+    /// The scene's duration, seconds.
+    pub duration: Real,
+    /// Steps taken.
+    pub steps: u64,
+    /// Particles now.
+    pub particles: usize,
+    /// Frames written.
+    pub frames: usize,
+    /// Particles leaked so far, all bodies.
+    pub leaked: usize,
+    /// Wall-clock seconds of this run (across resumes).
+    pub wall_seconds: Real,
+}
+
+/// What the observer wants after a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on.
+    Continue,
+    /// Stop now, as a kill would: nothing more is written but `summary.json` (status
+    /// `interrupted`); [`resume`] continues from the last checkpoint.
+    Stop,
+}
+
+/// How a run starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Replace an earlier run's files in the directory instead of refusing.
+    pub overwrite: bool,
+}
+
+/// Mean and maximum of a per-step quantity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stat {
+    /// Mean over steps.
+    pub mean: Real,
+    /// Largest value.
+    pub max: Real,
+}
+
+/// Leaks through one body.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BodyLeaks {
+    /// The body's name.
+    pub body: String,
+    /// Particles that leaked through it, each counted once.
+    pub particles: usize,
+}
+
+/// What a run did: `summary.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    /// The scene's title.
+    pub scene: String,
+    /// `completed`, `failed` or `interrupted`.
+    pub status: String,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// The solver.
+    pub solver: String,
+    /// The collision mode.
+    pub collision: String,
+    /// Particles at the end.
+    pub particles: usize,
+    /// The most particles at once.
+    pub max_particles: usize,
+    /// Particles emitted by nozzles.
+    pub emitted: u64,
+    /// Particles removed for leaving the domain.
+    pub escaped: u64,
+    /// Particles projected out of bodies before the first step.
+    pub projected: u64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated seconds.
+    pub simulated_time: Real,
+    /// Wall-clock seconds, across resumes.
+    pub wall_time: Real,
+    /// Simulated seconds per wall second.
+    pub speed: Real,
+    /// Particle-steps per wall second.
+    pub particle_steps_per_second: Real,
+    /// Leaks per body, counted geometrically (see [`crate::leaks`]).
+    pub leaked: Vec<BodyLeaks>,
+    /// Leaks of all bodies.
+    pub leaked_total: usize,
+    /// Mean relative compression per step.
+    pub density_error: Stat,
+    /// CFL number per step.
+    pub cfl: Stat,
+    /// Step length, seconds.
+    pub dt: Stat,
+    /// Smallest step, seconds.
+    pub dt_min: Real,
+    /// Pressure-solve iterations per step.
+    pub solver_iterations: Stat,
+    /// Collision counts summed over steps.
+    pub collisions: BoundaryReport,
+    /// Tested particles that were culled, over all steps.
+    pub culled_fraction: Real,
+    /// Frames written.
+    pub frames: usize,
+    /// Times the run was resumed.
+    pub resumed: u32,
+    /// Where the time went, seconds.
+    pub timings: StepTimings,
+}
+
+/// Running sums, kept in the checkpoint.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Totals {
+    particle_steps: u64,
+    emitted: u64,
+    escaped: u64,
+    projected: u64,
+    max_particles: usize,
+    density_error_sum: Real,
+    density_error_max: Real,
+    cfl_sum: Real,
+    cfl_max: Real,
+    dt_sum: Real,
+    dt_max: Real,
+    dt_min: Option<Real>,
+    iterations_sum: u64,
+    iterations_max: u64,
+    boundary: BoundaryReport,
+    timings: StepTimings,
+}
+
+/// The runner's state besides the simulation's.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RunState {
+    scene_crc: u32,
+    base: PathBuf,
+    frame_times: Vec<Real>,
+    leaked_ids: Vec<Vec<u32>>,
+    totals: Totals,
+    wall_seconds: Real,
+    resumed: u32,
+}
+
+/// Runs `scene` into `out`, calling `observe` after every step.
+///
+/// # Errors
+/// [`HarnessError::Invalid`] when `out` holds an earlier run and `options.overwrite` is
+/// off; any error of the scene, the solver or the files. When a step fails, the frames and
+/// the checkpoint so far stay, and `summary.json` records the failure before it returns.
+pub fn run(
+    scene: &LoadedScene,
+    out: &Path,
+    options: RunOptions,
+    observe: &mut dyn FnMut(&Progress) -> Flow,
+) -> Result<Summary> {
+    prepare_dir(out, options.overwrite)?;
+    crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
+    let base = std::path::absolute(&scene.base).map_err(|error| HarnessError::Io {
+        path: scene.base.clone(),
+        error,
+    })?;
+    let mut sim = scene.build()?;
+    sim.track_motion(true);
+    let counter = LeakCounter::new(&scene.bodies, &scene.names, &scene.base, LeakOptions::default())?;
+    let projected = sim.prepare()?;
+    let state = RunState {
+        scene_crc: crc32fast::hash(scene.text.as_bytes()),
+        base,
+        frame_times: Vec::new(),
+        leaked_ids: Vec::new(),
+        totals: Totals {
+            projected: projected as u64,
+            max_particles: sim.fluid().len(),
+            ..Totals::default()
+        },
+        wall_seconds: 0.0,
+        resumed: 0,
+    };
+    let mut runner = Runner {
+        scene,
+        out,
+        sim,
+        counter,
+        state,
+    };
+    runner.frame()?;
+    runner.drive(observe)
+}
+
+/// Continues the run in `out` from its checkpoint.
+///
+/// # Errors
+/// [`HarnessError::Io`] when `out` has no checkpoint or scene; [`HarnessError::Invalid`]
+/// for a checkpoint that does not belong to the scene beside it; otherwise as [`run`].
+pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<Summary> {
+    let scene_path = out.join(SCENE_FILE);
+    let text = std::fs::read_to_string(&scene_path).map_err(|error| HarnessError::Io {
+        path: scene_path.clone(),
+        error,
+    })?;
+    let checkpoint_path = out.join(CHECKPOINT_FILE);
+    let (snapshot, mut state): (_, RunState) = crate::checkpoint::read(&checkpoint_path)?;
+    if crc32fast::hash(text.as_bytes()) != state.scene_crc {
+        return Err(HarnessError::Invalid {
+            context: scene_path.display().to_string(),
+            message: format!(
+                "the scene changed since {} was written; start a new run instead",
+                checkpoint_path.display()
+            ),
+        });
+    }
+    let scene = LoadedScene::from_text(text, &scene_path, &state.base.clone())?;
+    let mut sim = scene.build()?;
+    sim.track_motion(true);
+    sim.restore(snapshot).map_err(|e| HarnessError::Invalid {
+        context: checkpoint_path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut counter = LeakCounter::new(&scene.bodies, &scene.names, &scene.base, LeakOptions::default())?;
+    counter.restore(std::mem::take(&mut state.leaked_ids))?;
+    state.resumed += 1;
+    let mut runner = Runner {
+        scene: &scene,
+        out,
+        sim,
+        counter,
+        state,
+    };
+    runner.drive(observe)
+}
+
+/// Refuses (or clears, with `overwrite`) a directory that holds an earlier run.
+fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|error| HarnessError::Io {
+        path: out.to_path_buf(),
+        error,
+    })?;
+    let entries = std::fs::read_dir(out).map_err(|error| HarnessError::Io {
+        path: out.to_path_buf(),
+        error,
+    })?;
+    let ours: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE].contains(&name)
+                || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
+        })
+        .collect();
+    if ours.is_empty() {
+        return Ok(());
+    }
+    if !overwrite {
+        return Err(HarnessError::Invalid {
+            context: out.display().to_string(),
+            message:
+                "holds an earlier run; resume it with --resume, choose another --out, or pass --overwrite"
+                    .into(),
+        });
+    }
+    for p in ours {
+        std::fs::remove_file(&p).map_err(|error| HarnessError::Io { path: p, error })?;
+    }
+    Ok(())
+}
+
+struct Runner<'a> {
+    scene: &'a LoadedScene,
+    out: &'a Path,
+    sim: Simulation,
+    counter: LeakCounter,
+    state: RunState,
+}
+
+impl Runner<'_> {
+    fn drive(&mut self, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<Summary> {
+        match self.steps(observe) {
+            Ok(stopped) => {
+                let mut summary = self.summary(None);
+                if stopped {
+                    summary.status = "interrupted".into();
+                }
+                crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary)?;
+                Ok(summary)
+            }
+            Err(e) => {
+                let summary = self.summary(Some(e.to_string()));
+                crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary)?;
+                Err(e)
+            }
+        }
+    }
+
+    /// Steps to the end; `Ok(true)` when the observer stopped the run.
+    fn steps(&mut self, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<bool> {
+        let duration = self.scene.scene.duration.0;
+        let rate = self.scene.scene.output.frame_rate.0;
+        let mut clock = Instant::now();
+        // The same slack as `Simulation::run_until`, so the last step is not one too many.
+        while self.sim.time() < duration * (1.0 - 1e-12) {
+            let r = self.sim.step()?;
+            let t = &mut self.state.totals;
+            t.particle_steps += r.particles as u64;
+            t.emitted += r.emitted as u64;
+            t.escaped += r.escaped as u64;
+            t.projected += r.projected as u64;
+            t.max_particles = t.max_particles.max(r.particles);
+            t.density_error_sum += r.density_error;
+            t.density_error_max = t.density_error_max.max(r.density_error);
+            t.cfl_sum += r.cfl;
+            t.cfl_max = t.cfl_max.max(r.cfl);
+            t.dt_sum += r.dt;
+            t.dt_max = t.dt_max.max(r.dt);
+            t.dt_min = Some(t.dt_min.map_or(r.dt, |m| m.min(r.dt)));
+            let it = (r.solver.iterations + r.solver.divergence_iterations) as u64;
+            t.iterations_sum += it;
+            t.iterations_max = t.iterations_max.max(it);
+            t.boundary.merge(&r.boundary);
+            t.timings.add(&r.timings);
+            if let Some(start) = self.sim.motion_start() {
+                let f = self.sim.fluid();
+                self.counter.record(&f.ids, start, &f.positions)?;
+            }
+            let due = self.state.frame_times.len() as Real / rate;
+            let last = self.sim.time() >= duration * (1.0 - 1e-12);
+            if self.sim.time() >= due * (1.0 - 1e-9) || last {
+                self.state.wall_seconds += clock.elapsed().as_secs_f64();
+                clock = Instant::now();
+                self.frame()?;
+            }
+            let flow = observe(&Progress {
+                time: self.sim.time(),
+                duration,
+                steps: self.sim.steps(),
+                particles: self.sim.fluid().len(),
+                frames: self.state.frame_times.len(),
+                leaked: self.counter.leaked().iter().map(|(_, n)| n).sum(),
+                wall_seconds: self.state.wall_seconds + clock.elapsed().as_secs_f64(),
+            });
+            if flow == Flow::Stop {
+                self.state.wall_seconds += clock.elapsed().as_secs_f64();
+                return Ok(true);
+            }
+        }
+        self.state.wall_seconds += clock.elapsed().as_secs_f64();
+        Ok(false)
+    }
+
+    /// Writes the next frame, the ParaView index and the checkpoint, in that order: a
+    /// checkpoint never refers to a frame that is not on disk.
+    fn frame(&mut self) -> Result<()> {
+        let output = &self.scene.scene.output;
+        let index = self.state.frame_times.len();
+        let f = self.sim.fluid();
+        write_frame(
+            self.out,
+            index,
+            &FrameData {
+                time: self.sim.time(),
+                positions: &f.positions,
+                velocities: &f.velocities,
+                densities: &f.densities,
+                ids: &f.ids,
+            },
+            &output.formats,
+        )?;
+        self.state.frame_times.push(self.sim.time());
+        if output.formats.contains(&FrameFormat::Vtk) {
+            crate::io::write_string(&self.out.join(PVD_FILE), &pvd(&self.state.frame_times))?;
+        }
+        if output.checkpoint {
+            self.state.leaked_ids = self.counter.leaked_ids();
+            crate::checkpoint::write(&self.out.join(CHECKPOINT_FILE), &self.sim.snapshot(), &self.state)?;
+            self.state.leaked_ids.clear();
+        }
+        Ok(())
+    }
+
+    fn summary(&self, error: Option<String>) -> Summary {
+        let t = &self.state.totals;
+        let steps = self.sim.steps();
+        let per_step = |sum: Real| if steps > 0 { sum / steps as Real } else { 0.0 };
+        let leaked: Vec<BodyLeaks> = self
+            .counter
+            .leaked()
+            .into_iter()
+            .map(|(body, particles)| BodyLeaks { body, particles })
+            .collect();
+        let wall = self.state.wall_seconds;
+        Summary {
+            scene: self.scene.title(),
+            status: if error.is_some() { "failed" } else { "completed" }.into(),
+            error,
+            solver: self.sim.solver_name().into(),
+            collision: self.scene.scene.collision.name().into(),
+            particles: self.sim.fluid().len(),
+            max_particles: t.max_particles,
+            emitted: t.emitted,
+            escaped: t.escaped,
+            projected: t.projected,
+            steps,
+            simulated_time: self.sim.time(),
+            wall_time: wall,
+            speed: if wall > 0.0 { self.sim.time() / wall } else { 0.0 },
+            particle_steps_per_second: if wall > 0.0 {
+                t.particle_steps as Real / wall
+            } else {
+                0.0
+            },
+            leaked_total: leaked.iter().map(|l| l.particles).sum(),
+            leaked,
+            density_error: Stat {
+                mean: per_step(t.density_error_sum),
+                max: t.density_error_max,
+            },
+            cfl: Stat {
+                mean: per_step(t.cfl_sum),
+                max: t.cfl_max,
+            },
+            dt: Stat {
+                mean: per_step(t.dt_sum),
+                max: t.dt_max,
+            },
+            dt_min: t.dt_min.unwrap_or(0.0),
+            solver_iterations: Stat {
+                mean: per_step(t.iterations_sum as Real),
+                max: t.iterations_max as Real,
+            },
+            collisions: t.boundary,
+            culled_fraction: if t.boundary.tested > 0 {
+                t.boundary.culled as Real / t.boundary.tested as Real
+            } else {
+                0.0
+            },
+            frames: self.state.frame_times.len(),
+            resumed: self.state.resumed,
+            timings: t.timings,
+        }
+    }
+}
+
+/// A ParaView collection listing the VTK frames with their simulated times.
+fn pvd(times: &[Real]) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n",
+    );
+    for (i, t) in times.iter().enumerate() {
+        s.push_str(&format!(
+            "    <DataSet timestep=\"{t:.9}\" part=\"0\" file=\"{}\"/>\n",
+            crate::frames::frame_file_name(i, FrameFormat::Vtk)
+        ));
+    }
+    s.push_str("  </Collection>\n</VTKFile>\n");
+    s
+}

@@ -1,0 +1,720 @@
+//! Scene files: a fluid, its solver, its walls and its output, as one JSON document, checked
+//! before anything large is allocated.
+//!
+//! ```json
+//! {
+//!   "name": "block onto a membrane",
+//!   "solver": {"name": "dfsph", "density_tolerance": 0.001},
+//!   "spacing": 0.02,
+//!   "time_step": {"fixed": 0.005},
+//!   "duration": 1.0,
+//!   "collision": "predictive",
+//!   "domain": {"min": [-0.6, -0.3, -0.6], "max": [0.6, 1.2, 0.6]},
+//!   "fluid": [{"min": [-0.2, 0.5, -0.2], "max": [0.2, 0.9, 0.2]}],
+//!   "bodies": [{"name": "membrane", "shape": {"kind": "box", "min": [-0.5, 0.3, -0.5], "max": [0.5, 0.3, 0.5]},
+//!               "shell": true, "thickness": 0.012, "cell_size": 0.01}],
+//!   "output": {"frame_rate": 30, "formats": ["vtk", "ply"]}
+//! }
+//! ```
+//!
+//! Bodies take the same description as `thinwall collide`'s `BODY.json` (see
+//! [`crate::body`]), plus an optional `name`; mesh paths are relative to the scene file.
+//! Every fault, whether the parser or a later check finds it, is reported as
+//! `FILE:LINE:COLUMN: field `PATH`: what is wrong`.
+
+use std::path::{Path, PathBuf};
+
+use sph_core::{
+    Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep, Vector,
+};
+
+use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
+use crate::dam_break::SolverChoice;
+use crate::error::{HarnessError, Result};
+use crate::frames::FrameFormat;
+use crate::locate::locate;
+use crate::probe::ModeName;
+use crate::walls::{SdfWalls, Wall};
+
+/// Bytes a particle costs over a run, all arrays together (fluid state, neighbour lists,
+/// solver and wall scratch, frame buffers): measured peak resident memory of DFSPH dam
+/// breaks divided by their particle count, rounded up.
+pub const BYTES_PER_PARTICLE: u64 = 1_200;
+
+/// The most steps a scene may ask for (a duration and a step that would take days).
+pub const MAX_STEPS: Real = 1e8;
+
+/// A scene as written.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// A title for reports.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The pressure solver and its parameters (`{"name": "dfsph", ...}`).
+    pub solver: SolverChoice,
+    /// Particle spacing, metres (twice the particle radius).
+    pub spacing: Positive,
+    /// Rest density, kg/m³.
+    #[serde(default = "default_rest_density")]
+    pub rest_density: Positive,
+    /// Gravity, m/s².
+    #[serde(default = "default_gravity")]
+    pub gravity: Vec3,
+    /// `{"fixed": DT}` or `{"cfl": {"number": C, "min": DT_MIN, "max": DT_MAX}}`, seconds.
+    pub time_step: TimeStepDesc,
+    /// Simulated seconds.
+    pub duration: Positive,
+    /// How particles meet bodies.
+    #[serde(default)]
+    pub collision: CollisionChoice,
+    /// Where particles live, metres; particles that leave it are removed and counted.
+    pub domain: BoxDesc,
+    /// Blocks of fluid at rest spacing.
+    #[serde(default)]
+    pub fluid: Vec<BlockDesc>,
+    /// Nozzles.
+    #[serde(default)]
+    pub emitters: Vec<EmitterDesc>,
+    /// Walls: solids, containers and shells.
+    #[serde(default)]
+    pub bodies: Vec<BodyDesc>,
+    /// Frames and checkpoints.
+    #[serde(default)]
+    pub output: OutputDesc,
+    /// When a run counts as blown up.
+    #[serde(default)]
+    pub limits: LimitsDesc,
+    /// The most particles the run may hold; `None` for what memory allows.
+    #[serde(default)]
+    pub max_particles: Option<u64>,
+}
+
+fn default_rest_density() -> Positive {
+    Positive(1000.0)
+}
+
+fn default_gravity() -> Vec3 {
+    Vec3([0.0, -9.81, 0.0])
+}
+
+/// The step policy as written.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum TimeStepDesc {
+    /// Every step is this long, seconds.
+    Fixed(Positive),
+    /// From a CFL number.
+    Cfl(CflDesc),
+}
+
+/// An adaptive step.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CflDesc {
+    /// `dt = number * spacing / max speed`.
+    pub number: Positive,
+    /// The smallest step, seconds.
+    pub min: Positive,
+    /// The largest step, seconds.
+    pub max: Positive,
+}
+
+/// The collision mode, by the names `thinwall collide` takes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CollisionChoice {
+    /// The exact predictive mode (the default).
+    #[default]
+    Predictive,
+    /// The paper's equations as printed.
+    PredictivePaper,
+    /// The penetration baseline.
+    Penetration,
+}
+
+impl CollisionChoice {
+    /// The mode.
+    pub fn mode(self) -> ModeName {
+        match self {
+            Self::Predictive => ModeName::Predictive,
+            Self::PredictivePaper => ModeName::PredictivePaper,
+            Self::Penetration => ModeName::Penetration,
+        }
+    }
+
+    /// The name scenes use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Predictive => "predictive",
+            Self::PredictivePaper => "predictive-paper",
+            Self::Penetration => "penetration",
+        }
+    }
+}
+
+/// A block of fluid.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockDesc {
+    /// Lowest corner, metres.
+    pub min: Vec3,
+    /// Highest corner, metres.
+    pub max: Vec3,
+    /// Initial velocity, m/s.
+    #[serde(default = "zero")]
+    pub velocity: Vec3,
+}
+
+fn zero() -> Vec3 {
+    Vec3([0.0; 3])
+}
+
+/// A nozzle (see [`sph_core::Emitter`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmitterDesc {
+    /// Centre of the exit disc, metres.
+    pub center: Vec3,
+    /// Direction of the jet.
+    pub direction: Vec3,
+    /// Disc radius, metres.
+    pub radius: Positive,
+    /// Jet speed, m/s.
+    pub speed: Positive,
+    /// When it opens, seconds.
+    #[serde(default = "NonNegative::zero")]
+    pub start: NonNegative,
+    /// When it closes, seconds; never if absent.
+    #[serde(default)]
+    pub stop: Option<Positive>,
+}
+
+/// What a run writes besides `summary.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputDesc {
+    /// Frames per simulated second.
+    #[serde(default = "default_frame_rate")]
+    pub frame_rate: Positive,
+    /// Frame files; empty for none.
+    #[serde(default = "default_formats")]
+    pub formats: Vec<FrameFormat>,
+    /// Whether a checkpoint is written with every frame, for `--resume`.
+    #[serde(default = "yes")]
+    pub checkpoint: bool,
+}
+
+impl Default for OutputDesc {
+    fn default() -> Self {
+        Self {
+            frame_rate: default_frame_rate(),
+            formats: default_formats(),
+            checkpoint: true,
+        }
+    }
+}
+
+fn default_frame_rate() -> Positive {
+    Positive(30.0)
+}
+
+fn default_formats() -> Vec<FrameFormat> {
+    vec![FrameFormat::Vtk]
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Blow-up bounds (see [`sph_core::Limits`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsDesc {
+    /// The largest speed, m/s; the solver's speed of sound if absent.
+    #[serde(default)]
+    pub max_speed: Option<Positive>,
+    /// The largest mean compression (0.3 is 30%).
+    #[serde(default = "default_density_error")]
+    pub max_density_error: Positive,
+}
+
+impl Default for LimitsDesc {
+    fn default() -> Self {
+        Self {
+            max_speed: None,
+            max_density_error: default_density_error(),
+        }
+    }
+}
+
+fn default_density_error() -> Positive {
+    Positive(0.3)
+}
+
+/// A scene with its bodies built and everything checked.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// The scene.
+    pub scene: Scene,
+    /// The file's text, as read.
+    pub text: String,
+    /// The file, for messages.
+    pub source: PathBuf,
+    /// The directory mesh paths are relative to.
+    pub base: PathBuf,
+    /// The bodies, in the scene's order.
+    pub bodies: Vec<LoadedBody>,
+    /// Each body's name: its `name`, or `body N`.
+    pub names: Vec<String>,
+    /// Particles the scene creates at most (blocks plus nozzles over the duration).
+    pub particle_estimate: u64,
+}
+
+impl LoadedScene {
+    /// Reads and checks a scene file.
+    ///
+    /// # Errors
+    /// [`HarnessError::Io`] for an unreadable file, [`HarnessError::Json`] with the line of
+    /// the fault for anything wrong inside it.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|error| HarnessError::Io {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::from_text(text, path, &base)
+    }
+
+    /// Checks a scene given as text; `source` names it in messages and `base` is where
+    /// its mesh paths start.
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load`].
+    pub fn from_text(text: String, source: &Path, base: &Path) -> Result<Self> {
+        let scene: Scene = parse_json(&text, source)?;
+        let fault = |path: &str, message: String| {
+            let (line, column) = locate(&text, path).unwrap_or((1, 1));
+            HarnessError::Json {
+                path: source.to_path_buf(),
+                line,
+                column,
+                message: format!("field `{path}`: {message}"),
+            }
+        };
+        let s = scene.spacing.0;
+        let domain = Bounds::new(scene.domain.min.point(), scene.domain.max.point());
+        if (0..3).any(|k| scene.domain.max.0[k] - scene.domain.min.0[k] < 2.0 * s) {
+            return Err(fault(
+                "domain",
+                "max must exceed min by at least two spacings on every axis".into(),
+            ));
+        }
+        let duration = scene.duration.0;
+        match scene.time_step {
+            TimeStepDesc::Fixed(dt) => {
+                if duration / dt.0 > MAX_STEPS {
+                    return Err(fault(
+                        "time_step.fixed",
+                        format!(
+                            "{:.3e} steps for {duration} s; at most {MAX_STEPS:.0e} are allowed",
+                            duration / dt.0
+                        ),
+                    ));
+                }
+            }
+            TimeStepDesc::Cfl(c) => {
+                if c.max.0 < c.min.0 {
+                    return Err(fault("time_step.cfl.max", "must not be below min".into()));
+                }
+                if duration / c.min.0 > MAX_STEPS {
+                    return Err(fault(
+                        "time_step.cfl.min",
+                        format!(
+                            "could take {:.3e} steps; at most {MAX_STEPS:.0e} are allowed",
+                            duration / c.min.0
+                        ),
+                    ));
+                }
+            }
+        }
+        if scene.output.frame_rate.0 * duration > 1e6 {
+            return Err(fault("output.frame_rate", "more than a million frames".into()));
+        }
+
+        // Particle count before any allocation.
+        let mut estimate: u64 = 0;
+        // The largest single source, which a fault about the count points at.
+        let mut largest = (0u64, "fluid".to_string());
+        for (k, b) in scene.fluid.iter().enumerate() {
+            let path = format!("fluid[{k}]");
+            if (0..3).any(|a| b.max.0[a] <= b.min.0[a]) {
+                return Err(fault(&path, "max must exceed min on every axis".into()));
+            }
+            let bounds = Bounds::new(b.min.point(), b.max.point());
+            if !inside(&domain, &bounds.min) || !inside(&domain, &bounds.max) {
+                return Err(fault(&path, "the block reaches outside the domain".into()));
+            }
+            let count = (0..3)
+                .map(|a| ((b.max.0[a] - b.min.0[a]) / s * (1.0 + 1e-9)).floor())
+                .product::<Real>();
+            if count < 1.0 {
+                return Err(fault(&path, format!("holds no particle at spacing {s} m")));
+            }
+            let count = count.min(u64::MAX as Real) as u64;
+            estimate = estimate.saturating_add(count);
+            if count > largest.0 {
+                largest = (count, path);
+            }
+        }
+        for (k, e) in scene.emitters.iter().enumerate() {
+            let emitter = emitter(e);
+            emitter
+                .validate()
+                .map_err(|err| fault(&format!("emitters[{k}]"), err.to_string()))?;
+            if !inside(&domain, &emitter.center) {
+                return Err(fault(
+                    &format!("emitters[{k}].center"),
+                    "outside the domain".into(),
+                ));
+            }
+            if e.stop.is_some_and(|t| t.0 <= e.start.0) {
+                return Err(fault(
+                    &format!("emitters[{k}].stop"),
+                    "must be after start".into(),
+                ));
+            }
+            let open = (emitter.stop.min(duration) - emitter.start).max(0.0);
+            let count = emitter.rate(s) * open + emitter.disc_size(s) as Real;
+            let count = count.ceil().min(u64::MAX as Real) as u64;
+            estimate = estimate.saturating_add(count);
+            if count > largest.0 {
+                largest = (count, format!("emitters[{k}]"));
+            }
+        }
+        let memory = available_memory();
+        let max_particles = scene.max_particles.unwrap_or(memory / BYTES_PER_PARTICLE);
+        if estimate > max_particles {
+            let (path, why) = if scene.max_particles.is_some() {
+                ("max_particles".to_string(), format!("{max_particles} allowed"))
+            } else {
+                (
+                    largest.1.clone(),
+                    format!(
+                        "about {:.1} GiB at {BYTES_PER_PARTICLE} bytes a particle, more than the {:.1} GiB available",
+                        (estimate as f64) * BYTES_PER_PARTICLE as f64 / GIB,
+                        memory as f64 / GIB
+                    ),
+                )
+            };
+            return Err(fault(
+                &path,
+                format!("the scene would create {estimate} particles: {why}"),
+            ));
+        }
+
+        // Bodies: shape fields, then the grids (sdf-grid bounds their size).
+        let mut bodies = Vec::with_capacity(scene.bodies.len());
+        let mut names = Vec::with_capacity(scene.bodies.len());
+        for (k, desc) in scene.bodies.iter().enumerate() {
+            let path = format!("bodies[{k}]");
+            desc.shape
+                .check()
+                .map_err(|(field, message)| fault(&format!("{path}.{field}"), message))?;
+            let body = build_body(desc.clone(), base, source).map_err(|e| body_fault(&fault, &path, e))?;
+            let grid_box = body.grid.spec().bounds();
+            let overlaps = (0..3).all(|a| grid_box.min[a] < domain.max[a] && grid_box.max[a] > domain.min[a]);
+            if !overlaps {
+                return Err(fault(&path, "the body lies entirely outside the domain".into()));
+            }
+            let name = desc.name.clone().unwrap_or_else(|| format!("body {k}"));
+            if names.contains(&name) {
+                return Err(fault(
+                    &format!("{path}.name"),
+                    format!("`{name}` names two bodies"),
+                ));
+            }
+            names.push(name);
+            bodies.push(body);
+        }
+        // Nozzles must not sit inside a solid: their particles would be born in a wall.
+        for (k, e) in scene.emitters.iter().enumerate() {
+            let c = e.center.point();
+            for (b, name) in bodies.iter().zip(&names) {
+                let gb = b.grid.spec().bounds();
+                if b.desc.shell || (0..3).any(|a| c[a] < gb.min[a] || c[a] > gb.max[a]) {
+                    continue;
+                }
+                let d = b.grid.distance(&c);
+                if d < b.desc.thickness.0 {
+                    return Err(fault(
+                        &format!("emitters[{k}].center"),
+                        format!("inside body `{name}` ({d:.4} m from its surface)"),
+                    ));
+                }
+            }
+        }
+        Ok(Self {
+            scene,
+            text,
+            source: source.to_path_buf(),
+            base: base.to_path_buf(),
+            bodies,
+            names,
+            particle_estimate: estimate,
+        })
+    }
+
+    /// The simulation configuration.
+    pub fn config(&self) -> SimulationConfig {
+        let sc = &self.scene;
+        SimulationConfig {
+            fluid: FluidParams {
+                rest_density: sc.rest_density.0,
+                ..FluidParams::with_spacing(sc.spacing.0)
+            },
+            gravity: sc.gravity.vector(),
+            time_step: match sc.time_step {
+                TimeStepDesc::Fixed(dt) => TimeStep::Fixed(dt.0),
+                TimeStepDesc::Cfl(c) => TimeStep::Cfl {
+                    number: c.number.0,
+                    min: c.min.0,
+                    max: c.max.0,
+                },
+            },
+            domain: Bounds::new(sc.domain.min.point(), sc.domain.max.point()),
+            limits: Limits {
+                max_speed: sc.limits.max_speed.map(|v| v.0),
+                max_density_error: sc.limits.max_density_error.0,
+            },
+            max_particles: sc
+                .max_particles
+                .unwrap_or(self.particle_estimate.saturating_add(1)),
+        }
+    }
+
+    /// Builds the simulation with the scene's fluid, nozzles and walls, before any step.
+    ///
+    /// # Errors
+    /// A parameter `sph-core` or `collide-core` refuses (named with the scene file).
+    pub fn build(&self) -> Result<Simulation> {
+        let sc = &self.scene;
+        let walls: Vec<Wall> = self.bodies.iter().cloned().map(Wall::from).collect();
+        let walls = SdfWalls::new(walls, sc.collision.mode().mode()).map_err(|e| HarnessError::Invalid {
+            context: format!("{}: bodies", self.source.display()),
+            message: e.to_string(),
+        })?;
+        let solver = sc.solver.build().map_err(|e| HarnessError::Invalid {
+            context: format!("{}: solver", self.source.display()),
+            message: e.to_string(),
+        })?;
+        let mut sim = Simulation::new(self.config(), solver, Box::new(walls))?;
+        for b in &sc.fluid {
+            sim.add_block(&Bounds::new(b.min.point(), b.max.point()), b.velocity.vector())?;
+        }
+        for e in &sc.emitters {
+            sim.add_emitter(emitter(e))?;
+        }
+        Ok(sim)
+    }
+
+    /// A short title: the scene's name or its file name.
+    pub fn title(&self) -> String {
+        self.scene
+            .name
+            .clone()
+            .unwrap_or_else(|| self.source.display().to_string())
+    }
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+fn inside(b: &Bounds, p: &Point) -> bool {
+    (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k])
+}
+
+fn emitter(e: &EmitterDesc) -> Emitter {
+    Emitter {
+        center: e.center.point(),
+        direction: e.direction.vector(),
+        radius: e.radius.0,
+        speed: e.speed.0,
+        start: e.start.0,
+        stop: e.stop.map_or(Real::INFINITY, |t| t.0),
+    }
+}
+
+/// A body's build error, placed at the body's line; the inner message keeps its own file
+/// (a mesh) and field.
+fn body_fault(fault: &impl Fn(&str, String) -> HarnessError, path: &str, e: HarnessError) -> HarnessError {
+    match e {
+        HarnessError::Invalid { context, message } => {
+            let field = context
+                .split_once("field `")
+                .and_then(|(_, f)| f.strip_suffix('`'))
+                .map(|f| format!("{path}.{f}"))
+                .unwrap_or_else(|| path.to_string());
+            fault(&field, message)
+        }
+        HarnessError::Io { .. } | HarnessError::Sdf { .. } | HarnessError::UnknownMeshFormat(_) => {
+            fault(&format!("{path}.shape.path"), e.to_string())
+        }
+        other => fault(path, other.to_string()),
+    }
+}
+
+/// Memory available to a run, bytes: `MemAvailable` from `/proc/meminfo`, or 8 GiB where
+/// that cannot be read.
+pub fn available_memory() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find_map(|l| l.strip_prefix("MemAvailable:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map_or(8 << 30, |kib| kib * 1024)
+}
+
+/// Makes a scene's velocity vector (for scenes built in code).
+pub fn vec3(v: Vector) -> Vec3 {
+    Vec3([v.x, v.y, v.z])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<LoadedScene> {
+        LoadedScene::from_text(text.to_string(), Path::new("scene.json"), Path::new("."))
+    }
+
+    const GOOD: &str = r#"{
+  "solver": {"name": "dfsph"},
+  "spacing": 0.02,
+  "time_step": {"fixed": 0.005},
+  "duration": 0.1,
+  "domain": {"min": [-0.5, -0.2, -0.5], "max": [0.5, 1.0, 0.5]},
+  "fluid": [{"min": [-0.1, 0.4, -0.1], "max": [0.1, 0.6, 0.1]}],
+  "emitters": [{"center": [0, 0.8, 0], "direction": [0, -1, 0], "radius": 0.04, "speed": 1, "stop": 0.05}],
+  "bodies": [
+    {"name": "membrane", "shape": {"kind": "box", "min": [-0.4, 0.2, -0.4], "max": [0.4, 0.2, 0.4]},
+     "shell": true, "thickness": 0.012, "cell_size": 0.01}
+  ]
+}"#;
+
+    #[test]
+    fn a_good_scene_builds() {
+        let s = load(GOOD).unwrap();
+        assert_eq!(s.names, vec!["membrane".to_string()]);
+        assert!(s.particle_estimate >= 1000);
+        let sim = s.build().unwrap();
+        assert_eq!(sim.fluid().len(), 1000);
+        assert_eq!(sim.solver_name(), "dfsph");
+        assert_eq!(s.scene.collision, CollisionChoice::Predictive);
+    }
+
+    fn fault_of(from: &str, to: &str) -> String {
+        assert!(GOOD.contains(from), "{from}");
+        load(&GOOD.replacen(from, to, 1)).unwrap_err().to_string()
+    }
+
+    #[rstest::rstest]
+    #[case::negative_spacing(r#""spacing": 0.02"#, r#""spacing": -0.02"#, "scene.json:3:", "spacing")]
+    #[case::unknown_key(
+        r#""duration": 0.1"#,
+        r#""duration": 0.1, "colour": 1"#,
+        "scene.json:5:",
+        "colour"
+    )]
+    #[case::unknown_solver(r#"{"name": "dfsph"}"#, r#"{"name": "pcisph"}"#, "scene.json:2:", "pcisph")]
+    #[case::solver_parameter(
+        r#"{"name": "dfsph"}"#,
+        r#"{"name": "dfsph", "tolerance": 1}"#,
+        "scene.json:2:",
+        "tolerance"
+    )]
+    #[case::block_outside(
+        r#""max": [0.1, 0.6, 0.1]"#,
+        r#""max": [0.1, 1.6, 0.1]"#,
+        "scene.json:7:",
+        "fluid[0]"
+    )]
+    #[case::empty_block(
+        r#""max": [0.1, 0.6, 0.1]"#,
+        r#""max": [0.1, 0.41, 0.1]"#,
+        "scene.json:7:",
+        "no particle"
+    )]
+    #[case::emitter_outside(
+        r#""center": [0, 0.8, 0]"#,
+        r#""center": [0, 1.8, 0]"#,
+        "scene.json:8:",
+        "emitters[0].center"
+    )]
+    #[case::emitter_stop(r#""stop": 0.05"#, r#""start": 0.06, "stop": 0.05"#, "scene.json:8:", "stop")]
+    #[case::body_outside(
+        r#""min": [-0.4, 0.2, -0.4], "max": [0.4, 0.2, 0.4]"#,
+        r#""min": [3, 3, 3], "max": [4, 3, 4]"#,
+        "scene.json:10:",
+        "outside the domain"
+    )]
+    #[case::missing_mesh(
+        r#""kind": "box", "min": [-0.4, 0.2, -0.4], "max": [0.4, 0.2, 0.4]"#,
+        r#""kind": "mesh", "path": "no/such/cup.obj""#,
+        "scene.json:10:",
+        "cup.obj"
+    )]
+    #[case::shape_field(
+        r#""kind": "box", "min""#,
+        r#""kind": "sphere", "min""#,
+        "scene.json:10:",
+        "bodies[0].shape."
+    )]
+    #[case::too_many_particles(
+        r#""fluid": [{"min": [-0.1, 0.4, -0.1]"#,
+        r#""max_particles": 10, "fluid": [{"min": [-0.1, 0.4, -0.1]"#,
+        "scene.json:7:",
+        "10 allowed"
+    )]
+    #[case::absurd_block(r#""spacing": 0.02"#, r#""spacing": 0.0001"#, "scene.json:7:", "GiB")]
+    #[case::too_many_steps(r#""fixed": 0.005"#, r#""fixed": 1e-12"#, "scene.json:4:", "steps")]
+    #[case::thin_domain(
+        r#""max": [0.5, 1.0, 0.5]"#,
+        r#""max": [0.5, 1.0, -0.49]"#,
+        "scene.json:6:",
+        "domain"
+    )]
+    fn faults_are_named_at_their_line(
+        #[case] from: &str,
+        #[case] to: &str,
+        #[case] start: &str,
+        #[case] needle: &str,
+    ) {
+        let m = fault_of(from, to);
+        assert!(m.starts_with(start), "{m}");
+        assert!(m.contains(needle), "{m}");
+    }
+
+    #[test]
+    fn an_emitter_inside_a_solid_is_refused() {
+        let text = GOOD
+            .replace(
+                r#""shell": true, "thickness": 0.012"#,
+                r#""shell": false, "thickness": 0.0"#,
+            )
+            .replace(
+                r#""min": [-0.4, 0.2, -0.4], "max": [0.4, 0.2, 0.4]"#,
+                r#""min": [-0.4, 0.2, -0.4], "max": [0.4, 0.9, 0.4]"#,
+            );
+        // The block is inside the solid too, but blocks are projected out and counted.
+        let m = load(&text).unwrap_err().to_string();
+        assert!(
+            m.starts_with("scene.json:8:") && m.contains("inside body `membrane`"),
+            "{m}"
+        );
+    }
+}

@@ -1,0 +1,190 @@
+//! Scenes end to end: the shipped scene files build, the pipe onto a membrane holds with
+//! the predictive mode and leaks with the baseline, a stopped run resumes bitwise, and
+//! `thinwall run` refuses what it cannot run.
+
+use std::path::{Path, PathBuf};
+
+use harness::run::{self, Flow, Progress, RunOptions, Summary};
+use harness::scene::LoadedScene;
+use rstest::rstest;
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .join("scenes")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("thinwall-scene-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn go(_: &Progress) -> Flow {
+    Flow::Continue
+}
+
+/// The pipe scene with another collision mode.
+fn pipe(mode: &str) -> LoadedScene {
+    let path = scenes_dir().join("pipe_membrane.json");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        r#""collision": "predictive""#,
+        &format!(r#""collision": "{mode}""#),
+    );
+    LoadedScene::from_text(text, &path, &scenes_dir()).unwrap()
+}
+
+#[rstest]
+#[case("pipe_membrane.json")]
+#[case("cup.json")]
+#[case("block_membrane.json")]
+#[case("dam_break.json")]
+fn shipped_scenes_load_and_build(#[case] name: &str) {
+    let scene = LoadedScene::load(&scenes_dir().join(name)).unwrap();
+    let sim = scene.build().unwrap();
+    let s = scene.scene.spacing.0;
+    let blocks: usize = scene
+        .scene
+        .fluid
+        .iter()
+        .map(|b| {
+            (0..3)
+                .map(|a| ((b.max.0[a] - b.min.0[a]) / s + 1e-9).floor() as usize)
+                .product::<usize>()
+        })
+        .sum();
+    assert_eq!(sim.fluid().len(), blocks);
+    assert!(scene.particle_estimate >= blocks as u64 && scene.particle_estimate > 0);
+    assert_eq!(scene.names.len(), scene.bodies.len());
+}
+
+#[test]
+fn the_membrane_holds_with_the_predictive_mode_and_the_baseline_leaks() {
+    let mut leaks = Vec::new();
+    for mode in ["predictive", "penetration"] {
+        let out = scratch(&format!("pipe-{mode}"));
+        let s = run::run(&pipe(mode), &out, RunOptions::default(), &mut go).unwrap();
+        assert_eq!(s.status, "completed");
+        assert!(s.emitted > 1000, "{}", s.emitted);
+        assert!((s.simulated_time - 2.0).abs() < 1e-9);
+        assert_eq!(s.frames, 51);
+        let written: Summary =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(written.leaked_total, s.leaked_total);
+        assert!(out.join("frame_00050.vtk").exists() && out.join("frames.pvd").exists());
+        leaks.push(s.leaked_total);
+    }
+    assert_eq!(leaks[0], 0, "predictive");
+    assert!(leaks[1] > 100, "the baseline tunnels at this step: {}", leaks[1]);
+}
+
+/// Everything in a summary but the wall-clock figures.
+fn comparable(mut s: Summary) -> Summary {
+    s.wall_time = 0.0;
+    s.speed = 0.0;
+    s.particle_steps_per_second = 0.0;
+    s.timings = Default::default();
+    s.resumed = 0;
+    s
+}
+
+#[test]
+fn a_stopped_run_resumes_bitwise() {
+    let straight_dir = scratch("straight");
+    let straight = run::run(&pipe("predictive"), &straight_dir, RunOptions::default(), &mut go).unwrap();
+
+    let dir = scratch("stopped");
+    let mut stop_at_77 = |p: &Progress| if p.steps == 77 { Flow::Stop } else { Flow::Continue };
+    let stopped = run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop_at_77).unwrap();
+    assert_eq!(stopped.status, "interrupted");
+    assert_eq!(stopped.steps, 77);
+    let resumed = run::resume(&dir, &mut go).unwrap();
+    assert_eq!(resumed.resumed, 1);
+    assert_eq!(comparable(resumed), comparable(straight));
+    for frame in ["frame_00050.vtk", "frame_00031.vtk", "frames.pvd"] {
+        let a = std::fs::read(straight_dir.join(frame)).unwrap();
+        let b = std::fs::read(dir.join(frame)).unwrap();
+        assert!(a == b, "{frame} differs");
+    }
+}
+
+#[test]
+fn a_damaged_or_foreign_checkpoint_is_refused() {
+    let dir = scratch("damaged");
+    let mut stop = |p: &Progress| if p.steps == 20 { Flow::Stop } else { Flow::Continue };
+    run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop).unwrap();
+    let scene = std::fs::read_to_string(dir.join("scene.json")).unwrap();
+    std::fs::write(dir.join("scene.json"), scene.replace("1.5", "1.25")).unwrap();
+    let e = run::resume(&dir, &mut go).unwrap_err().to_string();
+    assert!(e.contains("scene changed"), "{e}");
+    std::fs::write(dir.join("scene.json"), &scene).unwrap();
+    let ckpt = dir.join("checkpoint.bin");
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&ckpt, &bytes).unwrap();
+    let e = run::resume(&dir, &mut go).unwrap_err().to_string();
+    assert!(e.contains("checkpoint.bin") && e.contains("corrupt"), "{e}");
+    let e = run::resume(&scratch("nothing-here"), &mut go)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("scene.json"), "{e}");
+}
+
+fn cli(args: &[&str]) -> anyhow::Result<thinwall::Outcome> {
+    thinwall::run(std::iter::once("thinwall").chain(args.iter().copied()))
+}
+
+#[test]
+fn thinwall_run_writes_a_run_and_refuses_to_mix_runs() {
+    let out = scratch("cli");
+    let scene = scenes_dir().join("pipe_membrane.json");
+    let (scene, out_s) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    cli(&["run", scene, "--out", out_s, "--quiet"]).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["leaked_total"], 0);
+    assert_eq!(summary["leaked"][0]["body"], "membrane");
+    let e = format!(
+        "{:#}",
+        cli(&["run", scene, "--out", out_s, "--quiet"]).unwrap_err()
+    );
+    assert!(e.contains("earlier run") && e.contains("--overwrite"), "{e}");
+    cli(&["run", scene, "--out", out_s, "--quiet", "--overwrite"]).unwrap();
+    let e = format!("{:#}", cli(&["run", scene, "--resume", out_s]).unwrap_err());
+    assert!(e.contains("cannot be used with"), "{e}");
+}
+
+#[test]
+fn thinwall_run_names_the_line_of_a_bad_scene() {
+    let dir = scratch("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenes_dir().join("pipe_membrane.json"))
+        .unwrap()
+        .replace(r#""spacing": 0.02"#, r#""spacing": -0.02"#);
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, text).unwrap();
+    let out = dir.join("out");
+    let e = format!(
+        "{:#}",
+        cli(&[
+            "run",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet"
+        ])
+        .unwrap_err()
+    );
+    assert!(e.contains("bad.json:5:") && e.contains("spacing"), "{e}");
+    assert!(
+        !out.join("summary.json").exists(),
+        "nothing is written for a scene that does not load"
+    );
+    let e = format!(
+        "{:#}",
+        cli(&["run", "/no/such/scene.json", "--quiet"]).unwrap_err()
+    );
+    assert!(e.contains("/no/such/scene.json"), "{e}");
+}
