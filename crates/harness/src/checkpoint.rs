@@ -84,7 +84,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
     })
 }
 
-/// Reads a checkpoint written by [`write`].
+/// Reads a checkpoint written by [`write()`].
 ///
 /// # Errors
 /// [`HarnessError::Io`] for an unreadable file; [`HarnessError::Invalid`] naming the file

@@ -169,7 +169,7 @@ fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
         cell: Vec::new(),
     };
     let vtk = Vtk {
-        version: Version::new((4, 2)),
+        version: Version::new_legacy(4, 2),
         title: format!("thinwall frame {index:05}, t = {:.12e} s", data.time),
         byte_order: ByteOrder::BigEndian,
         file_path: None,
