@@ -5,4 +5,5 @@ mod collide_predictive;
 mod scenes;
 mod sdf_grid;
 mod sph_core;
+mod studies;
 mod thinwall_cli;

@@ -40,6 +40,7 @@ fn pipe(mode: &str) -> LoadedScene {
 #[case("cup.json")]
 #[case("block_membrane.json")]
 #[case("dam_break.json")]
+#[case("plate.json")]
 fn shipped_scenes_load_and_build(#[case] name: &str) {
     let scene = LoadedScene::load(&scenes_dir().join(name)).unwrap();
     let sim = scene.build().unwrap();

@@ -13,9 +13,25 @@ tasks:
   table1         reproduce the paper's Table 1: results/table1.{json,csv,md}, docs/results.md
   sdf-accuracy   measure generated distance fields: results/sdf_accuracy.{json,md}, docs/accuracy.md
   collide-accuracy
-                 error against time step per shape and mode: results/collide_accuracy.{json,md}, docs/results.md
+                 error against time step per shape and mode: results/collide_accuracy.{json,md}, collide_accuracy_*.svg, docs/results.md
   stability      the largest stable step per solver: results/stability.{json,md}, docs/results.md
+  leakage        leaks against time step per mode (pipe, cup): results/leakage.{json,md,svg}, docs/results.md
+  cost-accuracy  wall time against accuracy per mode (pipe): results/cost_accuracy.{json,md,svg}, docs/results.md
+  stability-modes
+                 the largest stable step per solver and mode: results/stability_modes.{json,md}, docs/results.md
+  studies [NAME...]
+                 every study behind \"fast and accurate\" (collide-accuracy, leakage, cost-accuracy,
+                 stability, stability-modes), or only those named
 ";
+
+/// The studies `cargo xtask studies` runs, in order: (task, results stem).
+const STUDIES: [(&str, &str); 5] = [
+    ("collide-accuracy", "collide_accuracy"),
+    ("leakage", "leakage"),
+    ("cost-accuracy", "cost_accuracy"),
+    ("stability", "stability"),
+    ("stability-modes", "stability_modes"),
+];
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -29,14 +45,11 @@ fn main() -> ExitCode {
             "docs/accuracy.md",
             &args[1..],
         ),
-        Some("collide-accuracy") => study(
-            &root,
-            "collide-accuracy",
-            "collide_accuracy",
-            "docs/results.md",
-            &args[1..],
-        ),
-        Some("stability") => study(&root, "stability", "stability", "docs/results.md", &args[1..]),
+        Some("studies") => studies(&root, &args[1..]),
+        Some(task) if STUDIES.iter().any(|(t, _)| *t == task) => {
+            let stem = STUDIES.iter().find(|(t, _)| *t == task).map_or(task, |(_, s)| *s);
+            study(&root, task, stem, "docs/results.md", &args[1..])
+        }
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             Ok(())
@@ -93,6 +106,31 @@ fn study(root: &Path, command: &str, stem: &str, doc: &str, extra: &[String]) ->
     thinwall(root, &args)?;
     let md = read(&root.join(format!("results/{stem}.md")))?;
     docs::write_section(&root.join(doc), command, &md)
+}
+
+/// Runs the studies named in `names` (every one of [`STUDIES`] when empty), each into
+/// `results/` and its section of `docs/results.md`, and prints how long each took.
+fn studies(root: &Path, names: &[String]) -> Result<(), String> {
+    if let Some(bad) = names.iter().find(|n| !STUDIES.iter().any(|(t, _)| t == n)) {
+        let known: Vec<&str> = STUDIES.iter().map(|(t, _)| *t).collect();
+        return Err(format!(
+            "unknown study `{bad}` (expected one of {})",
+            known.join(", ")
+        ));
+    }
+    let mut times = Vec::new();
+    for (task, stem) in STUDIES {
+        if !names.is_empty() && !names.iter().any(|n| n == task) {
+            continue;
+        }
+        let clock = std::time::Instant::now();
+        study(root, task, stem, "docs/results.md", &[])?;
+        times.push((task, clock.elapsed().as_secs_f64()));
+    }
+    for (task, seconds) in times {
+        println!("{task}: {seconds:.1} s");
+    }
+    Ok(())
 }
 
 fn read(path: &Path) -> Result<String, String> {

@@ -55,9 +55,18 @@ impl Cubic {
     /// The interval is cut at the roots of the derivative into monotone pieces; the first
     /// piece whose end is not positive brackets the root, which safeguarded Newton steps
     /// then narrow to rounding. No root can be stepped over: each piece is monotone.
-    #[inline(always)]
+    #[cfg(test)]
     pub(crate) fn first_nonpositive(&self) -> Option<Real> {
-        let flo = self.eval(0.0);
+        self.first_nonpositive_within(0.0)
+    }
+
+    /// [`Cubic::first_nonpositive`], but the root is only narrowed until a Newton step
+    /// from the positive side is at most `tolerance` (0: to rounding); the parameter
+    /// returned is then still positive and within about `tolerance` of the root.
+    #[inline(always)]
+    pub(crate) fn first_nonpositive_within(&self, tolerance: Real) -> Option<Real> {
+        // f(0) is c[0] (Horner's form at 0 would cost a dependent chain of 6 operations).
+        let flo = self.0[0];
         if flo <= 0.0 {
             return Some(0.0);
         }
@@ -72,12 +81,12 @@ impl Cubic {
         if b1 > 0.0 && b2 > 0.0 && b3 > 0.0 {
             return None;
         }
-        self.first_root(flo)
+        self.first_root(flo, tolerance)
     }
 
     /// [`Cubic::first_nonpositive`] past its quick tests; `flo = f(0) > 0`.
     #[inline(never)]
-    fn first_root(&self, mut flo: Real) -> Option<Real> {
+    fn first_root(&self, mut flo: Real, tolerance: Real) -> Option<Real> {
         let [_, c1, c2, c3] = self.0;
         let mut lo = 0.0;
         let mut cuts = [1.0; 3];
@@ -110,7 +119,7 @@ impl Cubic {
         for &hi in &cuts[..n + 1] {
             let fhi = self.eval(hi);
             if fhi <= 0.0 {
-                return Some(self.refine(lo, hi, flo, fhi));
+                return Some(self.refine(lo, hi, flo, fhi, tolerance));
             }
             (lo, flo) = (hi, fhi);
         }
@@ -125,13 +134,14 @@ impl Cubic {
     }
 
     /// Narrows `[lo, hi]` with `flo = f(lo) > 0 >= fhi = f(hi)` on a monotone piece to a
-    /// width of `TOLERANCE`; returns `lo`, where the cubic is still positive.
+    /// width of `TOLERANCE`, or until a Newton step from the positive side is at most
+    /// `tolerance`; returns `lo`, where the cubic is still positive.
     ///
     /// Newton steps from a secant start, kept inside the bracket (bisection where a step
     /// leaves it), converge quadratically where regula falsi stalls on one side. Newton
     /// approaches a root from one side only, so once its step is below the tolerance it is
     /// pushed just past the root, which closes the bracket from the other side.
-    fn refine(&self, mut lo: Real, mut hi: Real, flo: Real, fhi: Real) -> Real {
+    fn refine(&self, mut lo: Real, mut hi: Real, flo: Real, fhi: Real, tolerance: Real) -> Real {
         /// Bracket width at which to stop, in units of the cell-local path parameter (the
         /// contact is then known to a few rounding units of the cell size).
         const TOLERANCE: Real = 1e-15;
@@ -153,6 +163,9 @@ impl Cubic {
                 break;
             }
             let step = -fx / self.slope(x);
+            if fx > 0.0 && step.abs() <= tolerance {
+                break;
+            }
             x = if step.abs() < 0.25 * TOLERANCE {
                 x + step + if fx > 0.0 { 0.5 } else { -0.5 } * TOLERANCE
             } else {

@@ -6,8 +6,13 @@ use collide_core::{BodyKind, ParticleOutcome, StepContext, contact_response, uni
 use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
-use crate::normal::tricubic;
-use crate::toi::time_of_impact;
+use crate::normal::{tricubic, tricubic_jet};
+use crate::toi::{time_of_impact, time_of_impact_within};
+
+/// How far the trilinear root is narrowed before the polish (see
+/// [`time_of_impact_within`]): far below the polish's own first step, which it therefore
+/// leaves as it is.
+const COARSE_ROOT: Real = 1e-4;
 
 /// One particle. `phi0 = phi(p_n)`.
 pub(crate) fn resolve(
@@ -30,7 +35,11 @@ pub(crate) fn resolve(
     }
     let mut remaining = ctx.dt;
     loop {
-        let Some(tc) = time_of_impact(grid, &p, &v, remaining, level) else {
+        // On a solid the contact is polished onto the tricubic level set, a few thousandths
+        // of a cell from the trilinear one, so the trilinear root need not be narrowed to
+        // rounding first; it is narrowed to rounding where the polish fails.
+        let coarse = if smooth { COARSE_ROOT } else { 0.0 };
+        let Some(tc) = time_of_impact_within(grid, &p, &v, remaining, level, coarse) else {
             p += v * remaining;
             break;
         };
@@ -46,7 +55,11 @@ pub(crate) fn resolve(
         } else {
             None
         };
-        let tc = polished.map_or(tc, |(s, _)| s);
+        let tc = match polished {
+            Some((s, _)) => s,
+            None if coarse > 0.0 => time_of_impact(grid, &p, &v, remaining, level).unwrap_or(tc),
+            None => tc,
+        };
         let contact = p + v * tc;
         let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
         v = contact_response(&v, &n, ctx.restitution, ctx.friction);
@@ -68,8 +81,8 @@ pub(crate) fn resolve(
 /// has a kink within the stencil, and at the grid border, the central-difference gradient.
 /// Where the chosen one does not oppose the motion (a grazing contact on a coarse field)
 /// the interpolant's own gradient, whose dot product with the velocity is the rate at
-/// which the path enters, is used instead. `polished` is the tricubic gradient where the
-/// contact polish already evaluated it (within 1e-6 h of `c`), saving a second stencil.
+/// which the path enters, is used instead. `polished` is the tricubic gradient at `c` from
+/// the contact polish (moved there with the Hessian), saving a second stencil.
 #[inline]
 pub(crate) fn contact_normal(
     grid: &SdfGrid,
@@ -164,11 +177,18 @@ fn project_out(
     q
 }
 
-/// Newton steps along the path from the trilinear contact time `tc` to the tricubic level
-/// set `phi = level`; returns the time and the tricubic gradient at the last step's start.
-/// `None` (keep `tc`) where the stencil leaves the grid, the path does not enter the
-/// tricubic field there, the steps do not settle, or they go more than half a cell along
-/// the path or out of `[0, max_time]`: the correction is for smooth surfaces only.
+/// Second-order steps along the path from the trilinear contact time `tc` to the tricubic
+/// level set `phi = level`; returns the time and the tricubic gradient there. `None` (keep
+/// `tc`) where the stencil leaves the grid, the path does not enter the tricubic field
+/// there, the steps do not settle, or they go more than half a cell along the path or out
+/// of `[0, max_time]`: the correction is for smooth surfaces only.
+///
+/// Each step solves the quadratic model of the field along the path (value, slope and
+/// curvature from one stencil pass) and moves the gradient with the Hessian to the new
+/// point, so the errors left after a step of length `l` are of order `|H|^2 l^3` in the
+/// contact and `|H|^2 l^2` in the normal (`H` the Hessian, of order `1/r` on a surface of
+/// radius `r`). One step from the trilinear contact, a few thousandths of a cell away on
+/// a smooth surface, is then enough where Newton's method needed two or three stencils.
 fn polish(
     grid: &SdfGrid,
     p: &Point,
@@ -181,21 +201,33 @@ fn polish(
     let speed = v.norm();
     let mut s = tc;
     for _ in 0..4 {
-        let (f, g) = tricubic(grid, &(p + v * s))?;
+        let jet = tricubic_jet(grid, &(p + v * s))?;
+        let g = jet.gradient;
         let rate = g.dot(v);
         // A NaN rate fails this test too.
         if rate.is_nan() || rate >= 0.0 {
             return None;
         }
-        let ds = -(f - level) / rate;
+        let hv = jet.hessian_times(v);
+        let f = jet.value - level;
+        // The root of f + rate ds + curv ds^2 / 2 nearest 0, cancellation-free (rate < 0);
+        // Newton's step where the model has no root.
+        let disc = rate * rate - 2.0 * v.dot(&hv) * f;
+        let ds = if disc >= 0.0 {
+            -2.0 * f / (rate - disc.sqrt())
+        } else {
+            -f / rate
+        };
         s += ds;
         if !((s - tc).abs() * speed <= 0.5 * h && (0.0..=max_time).contains(&s)) {
             return None;
         }
-        // Newton converges quadratically: after a step of 1e-6 h the error left is of
-        // order (1e-6 h)^2 / r, far below the contact margin for any radius r of a cell or more.
-        if (ds * speed).abs() <= 1e-6 * h {
-            return Some((s, g));
+        let step = (ds * speed).abs();
+        let curvature2 = jet.hessian.iter().map(|r| r.norm_squared()).sum::<Real>();
+        // Settled: a step too short to matter (flat fields), or one whose model errors are
+        // below 1e-7 in the normal, short enough that the model holds.
+        if step <= 1e-6 * h || (step <= 0.02 * h && curvature2 * step * step <= 2e-7) {
+            return Some((s, g + hv * ds));
         }
     }
     None

@@ -24,8 +24,9 @@
 //! grazing contacts, and unlike sampling it cannot step over a root: a shell one cell
 //! thick is caught when the step spans hundreds of cells.
 //!
-//! On a solid, the trilinear contact is then polished by Newton steps onto the level set
-//! of the tricubic Lagrange interpolant, and the normal is that interpolant's gradient
+//! On a solid, the trilinear contact is then polished onto the level set of the tricubic
+//! Lagrange interpolant by second-order steps (value, gradient and Hessian from one
+//! stencil; one step is usually enough), and the normal is that interpolant's gradient
 //! (third order, against second for central differences; on shells, whose unsigned field
 //! has a kink, the central-difference gradient). At a contact the velocity is reflected
 //! about that normal (see [`contact_response`](collide_core::contact_response)); the
@@ -75,7 +76,7 @@
 //! | 2 | 0.0000 | 0.0001 | 0.0030 | 0.0104 |
 //! | 10 | 0.0001 | 0.0003 | 0.0037 | 0.0104 |
 //! | 30 | 0.0003 | 0.0010 | 0.0040 | 0.0186 |
-//! | 100 | 0.0013 | 0.0036 | 0.0105 | 0.1417 |
+//! | 100 | 0.0013 | 0.0033 | 0.0105 | 0.1417 |
 //!
 //! Sphere of radius 24 h, thickness 0.5 h, 4000 paths per row from starts spread
 //! uniformly within reach of the surface with uniform directions. Flat surfaces (a floor,

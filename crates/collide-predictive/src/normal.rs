@@ -62,6 +62,97 @@ pub(crate) fn tricubic(grid: &SdfGrid, p: &Point) -> Option<(Real, Vector)> {
     Some((value, g * inv_h))
 }
 
+/// Value, gradient and Hessian of the tricubic interpolant (see [`tricubic`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Jet {
+    /// Value, metres.
+    pub value: Real,
+    /// Gradient, world frame (dimensionless).
+    pub gradient: Vector,
+    /// Hessian, row by row (1/m), symmetric.
+    pub hessian: [Vector; 3],
+}
+
+impl Jet {
+    /// The Hessian applied to `v`.
+    #[inline]
+    pub fn hessian_times(&self, v: &Vector) -> Vector {
+        let h = &self.hessian;
+        Vector::new(h[0].dot(v), h[1].dot(v), h[2].dot(v))
+    }
+}
+
+/// [`tricubic`] with second derivatives: one stencil pass gives the value, gradient and
+/// Hessian, so that a contact can be polished by a second-order step and its normal moved
+/// to the polished point to first order. `None` when the stencil leaves the grid.
+pub(crate) fn tricubic_jet(grid: &SdfGrid, p: &Point) -> Option<Jet> {
+    let spec = grid.spec();
+    let dims = spec.dims();
+    let inv_h = 1.0 / spec.cell_size();
+    let o = spec.origin();
+    let mut base = [0usize; 3];
+    let mut w = [[0.0; 4]; 3];
+    let mut dw = [[0.0; 4]; 3];
+    let mut ddw = [[0.0; 4]; 3];
+    for a in 0..3 {
+        let u = (p[a] - o[a]) * inv_h;
+        let top = dims[a] as i64 - 3;
+        if !(u >= 1.0 && u <= (top + 1) as Real) {
+            return None;
+        }
+        let i = (u as i64).min(top);
+        base[a] = (i - 1) as usize;
+        let t = u - i as Real;
+        (w[a], dw[a]) = lagrange4(t);
+        ddw[a] = [1.0 - t, 3.0 * t - 2.0, 1.0 - 3.0 * t, t];
+    }
+    let [nx, ny, _] = dims;
+    let v = grid.values();
+    let first = base[0] + nx * (base[1] + ny * base[2]);
+    let stencil = &v[first..first + 3 * (nx * ny + nx) + 4];
+    // Separable as in `tricubic`: rows along x (value, first and second x-derivative),
+    // then along y, then along z.
+    let (wx, dwx, ddwx) = (&w[0], &dw[0], &ddw[0]);
+    let (wy, dwy, ddwy) = (&w[1], &dw[1], &ddw[1]);
+    let mut a = [0.0; 4];
+    let mut bx = [0.0; 4];
+    let mut bxx = [0.0; 4];
+    let mut by = [0.0; 4];
+    let mut bxy = [0.0; 4];
+    let mut byy = [0.0; 4];
+    for k in 0..4 {
+        let (mut sa, mut sx, mut sxx, mut sy, mut sxy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for j in 0..4 {
+            let row = nx * (j + ny * k);
+            let f = &stencil[row..row + 4];
+            let blend = |w: &[Real; 4]| (w[0] * f[0] + w[2] * f[2]) + (w[1] * f[1] + w[3] * f[3]);
+            let (r0, r1, r2) = (blend(wx), blend(dwx), blend(ddwx));
+            sa += wy[j] * r0;
+            sx += wy[j] * r1;
+            sxx += wy[j] * r2;
+            sy += dwy[j] * r0;
+            sxy += dwy[j] * r1;
+            syy += ddwy[j] * r0;
+        }
+        (a[k], bx[k], bxx[k], by[k], bxy[k], byy[k]) = (sa, sx, sxx, sy, sxy, syy);
+    }
+    let dot = |x: &[Real; 4], y: &[Real; 4]| (x[0] * y[0] + x[1] * y[1]) + (x[2] * y[2] + x[3] * y[3]);
+    let (wz, dwz, ddwz) = (&w[2], &dw[2], &ddw[2]);
+    let g = Vector::new(dot(wz, &bx), dot(wz, &by), dot(dwz, &a)) * inv_h;
+    let h2 = inv_h * inv_h;
+    let (hxy, hxz, hyz) = (dot(wz, &bxy) * h2, dot(dwz, &bx) * h2, dot(dwz, &by) * h2);
+    let hessian = [
+        Vector::new(dot(wz, &bxx) * h2, hxy, hxz),
+        Vector::new(hxy, dot(wz, &byy) * h2, hyz),
+        Vector::new(hxz, hyz, dot(ddwz, &a) * h2),
+    ];
+    Some(Jet {
+        value: dot(wz, &a),
+        gradient: g,
+        hessian,
+    })
+}
+
 /// Cubic Lagrange weights on nodes -1, 0, 1, 2 at `t` in [0, 1], and their derivatives.
 #[inline]
 fn lagrange4(t: Real) -> ([Real; 4], [Real; 4]) {
@@ -131,6 +222,48 @@ mod tests {
             worst_cubic < 2e-4 && worst_cubic < 0.5 * worst_central,
             "{worst_cubic} vs {worst_central}"
         );
+    }
+
+    #[test]
+    fn jet_matches_tricubic_and_differences() {
+        let s = Shape::Sphere {
+            center: Point::new(0.01, -0.02, 0.015),
+            radius: 0.3,
+        };
+        let h = 0.025;
+        let grid = sample_shape(
+            &s,
+            GridSpec::new(Point::new(-0.5, -0.5, -0.5), h, [41, 41, 41]).unwrap(),
+        )
+        .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..500 {
+            let p = Point::new(
+                rng.random_range(-0.4..0.4),
+                rng.random_range(-0.4..0.4),
+                rng.random_range(-0.4..0.4),
+            );
+            let (value, g) = tricubic(&grid, &p).unwrap();
+            let jet = tricubic_jet(&grid, &p).unwrap();
+            assert!((jet.value - value).abs() < 1e-15 && (jet.gradient - g).norm() < 1e-13);
+            // Inside one cell the interpolant is a polynomial: central differences of the
+            // gradient give the Hessian to rounding and O(e^2).
+            let e = 1e-6 * h;
+            for a in 0..3 {
+                let mut d = Vector::zeros();
+                d[a] = e;
+                let (lo, hi) = (
+                    tricubic(&grid, &(p - d)).unwrap().1,
+                    tricubic(&grid, &(p + d)).unwrap().1,
+                );
+                let fd = (hi - lo) / (2.0 * e);
+                assert!(
+                    (fd - jet.hessian[a]).norm() < 1e-6 / h,
+                    "{fd:?} vs {:?}",
+                    jet.hessian[a]
+                );
+            }
+        }
     }
 
     #[test]

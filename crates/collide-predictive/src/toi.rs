@@ -25,6 +25,21 @@ pub fn time_of_impact(
     max_time: Real,
     level: Real,
 ) -> Option<Real> {
+    time_of_impact_within(grid, start, velocity, max_time, level, 0.0)
+}
+
+/// [`time_of_impact`] with the root in its cell narrowed only to `tolerance` (in units of
+/// the path's parameter across the cell; 0 narrows to rounding): the time returned is
+/// still on the free side, within about `tolerance` of the cell's crossing time before
+/// the root. For a start that is polished anyway.
+pub(crate) fn time_of_impact_within(
+    grid: &SdfGrid,
+    start: &Point,
+    velocity: &Vector,
+    max_time: Real,
+    level: Real,
+    tolerance: Real,
+) -> Option<Real> {
     let spec = grid.spec();
     let inv_h = 1.0 / spec.cell_size();
     let o = spec.origin();
@@ -68,7 +83,7 @@ pub fn time_of_impact(
     for w in 0..n - 1 {
         let (ta, tb) = (cuts[w], cuts[w + 1]);
         if tb > ta
-            && let Some(t) = march(grid, &line, ta, tb, level)
+            && let Some(t) = march(grid, &line, ta, tb, level, tolerance)
         {
             return Some(t);
         }
@@ -93,7 +108,7 @@ struct Line {
 
 /// Walks the cells the path crosses over `[ta, tb]`, a span on which each coordinate
 /// either moves or stays clamped to a face of the node box.
-fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option<Real> {
+fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real, tolerance: Real) -> Option<Real> {
     let dims = grid.spec().dims();
     let values = grid.values();
     let strides = [1, dims[0], dims[0] * dims[1]];
@@ -141,7 +156,7 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real) -> Option
                 };
                 let mut cubic = Cubic::trilinear(&v, local(0), local(1), local(2));
                 cubic.0[0] -= level;
-                if let Some(s) = cubic.first_nonpositive() {
+                if let Some(s) = cubic.first_nonpositive_within(tolerance) {
                     return Some(t0 + s * (t1 - t0));
                 }
             }

@@ -347,6 +347,61 @@ impl CollideAccuracy {
     }
 }
 
+impl CollideAccuracy {
+    /// The file name of `shape`'s plot: `collide_accuracy_<shape>.svg`, the shape by its
+    /// JSON name (`tilted-plane`).
+    pub fn plot_name(shape: StudyShape) -> String {
+        let slug = serde_json::to_value(shape)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_else(|| format!("{shape:?}"));
+        format!("collide_accuracy_{slug}.svg")
+    }
+
+    /// Draws one plot per shape into `dir`: the median and the largest position error
+    /// (cell sizes) against the time step (seconds), log-log, two lines per mode; returns
+    /// the files. An error of exactly zero cannot be drawn on a log axis and is left out.
+    ///
+    /// # Errors
+    /// A file that cannot be written.
+    pub fn write_plots(&self, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+        let mut files = Vec::new();
+        for &shape in &self.config.shapes {
+            let mut series = Vec::new();
+            for &mode in &self.config.modes {
+                let rows: Vec<&CollideAccuracyRow> = self
+                    .rows
+                    .iter()
+                    .filter(|r| r.shape == shape && r.mode == mode)
+                    .collect();
+                for (what, pick) in [
+                    (
+                        "median",
+                        (|r: &CollideAccuracyRow| r.median_error_h) as fn(&CollideAccuracyRow) -> Real,
+                    ),
+                    ("max", |r: &CollideAccuracyRow| r.max_error_h),
+                ] {
+                    series.push(crate::plot::Series {
+                        label: format!("{} {what}", mode.name()),
+                        points: rows.iter().map(|r| (r.dt, pick(r))).collect(),
+                    });
+                }
+            }
+            let spec = crate::plot::PlotSpec {
+                title: format!("One step against the analytic answer: {}", shape.name()),
+                x_label: "time step dt (s)".into(),
+                y_label: format!("position error (cell sizes, h = {} m)", self.config.cell_size),
+                log_x: true,
+                log_y: true,
+            };
+            let path = dir.join(Self::plot_name(shape));
+            crate::plot::line_plot_svg(&path, &spec, &series)?;
+            files.push(path);
+        }
+        Ok(files)
+    }
+}
+
 fn fmt_h(x: Real) -> String {
     if x == 0.0 {
         "0".into()

@@ -38,6 +38,7 @@ pub mod run;
 pub mod scene;
 pub mod sdf_accuracy;
 pub mod stability;
+pub mod studies;
 pub mod table;
 pub mod table1;
 pub mod walls;

@@ -285,7 +285,12 @@ impl LoadedScene {
             path: path.to_path_buf(),
             error,
         })?;
-        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        // A bare file name has an empty parent: its meshes are beside it, here.
+        let base = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
         Self::from_text(text, path, &base)
     }
 
@@ -521,6 +526,40 @@ impl LoadedScene {
         Ok(sim)
     }
 
+    /// The same scene at the fixed step `dt` (seconds) with the collision mode `mode`, and
+    /// writing neither frames nor checkpoints: the variant a study runs. The bodies are
+    /// reused, not rebuilt; `text` is the changed scene, serialised again, so it loads
+    /// back into the same scene.
+    ///
+    /// # Errors
+    /// [`HarnessError::Invalid`] for a step that is not positive and finite, or that would
+    /// take more than [`MAX_STEPS`] steps over the duration.
+    pub fn with_step_and_mode(&self, dt: Real, mode: CollisionChoice) -> Result<Self> {
+        let invalid = |message: String| HarnessError::Invalid {
+            context: format!("{}: time_step.fixed", self.source.display()),
+            message,
+        };
+        let step = Positive::try_from(dt).map_err(invalid)?;
+        let steps = self.scene.duration.0 / dt;
+        if steps > MAX_STEPS {
+            return Err(invalid(format!(
+                "{steps:.3e} steps for {} s; at most {MAX_STEPS:.0e} are allowed",
+                self.scene.duration.0
+            )));
+        }
+        let mut scene = self.scene.clone();
+        scene.time_step = TimeStepDesc::Fixed(step);
+        scene.collision = mode;
+        scene.output.formats.clear();
+        scene.output.checkpoint = false;
+        let text = serde_json::to_string_pretty(&scene).map_err(|e| invalid(e.to_string()))?;
+        Ok(Self {
+            scene,
+            text,
+            ..self.clone()
+        })
+    }
+
     /// A short title: the scene's name or its file name.
     pub fn title(&self) -> String {
         self.scene
@@ -697,6 +736,28 @@ mod tests {
         let m = fault_of(from, to);
         assert!(m.starts_with(start), "{m}");
         assert!(m.contains(needle), "{m}");
+    }
+
+    #[test]
+    fn a_study_variant_changes_step_mode_and_output_only() {
+        let s = load(GOOD).unwrap();
+        let v = s
+            .with_step_and_mode(0.0025, CollisionChoice::Penetration)
+            .unwrap();
+        assert_eq!(v.scene.time_step, TimeStepDesc::Fixed(Positive(0.0025)));
+        assert_eq!(v.scene.collision, CollisionChoice::Penetration);
+        assert!(v.scene.output.formats.is_empty() && !v.scene.output.checkpoint);
+        assert_eq!(v.scene.fluid, s.scene.fluid);
+        assert_eq!(v.scene.bodies, s.scene.bodies);
+        let back = load(&v.text).unwrap();
+        assert_eq!(back.scene, v.scene, "the text is the variant");
+        for bad in [0.0, -1.0, Real::NAN, 1e-12] {
+            let e = s
+                .with_step_and_mode(bad, CollisionChoice::Predictive)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("time_step.fixed"), "{e}");
+        }
     }
 
     #[test]

@@ -1,13 +1,19 @@
 //! The stable step per solver: a dam break run at a ladder of fixed steps, each either
-//! surviving (with its density error and containment checked) or ending in a detected,
-//! named blow-up.
+//! surviving (staying in its box and settling below 1% mean compression) or ending in a
+//! detected, named blow-up.
 
 use sdf_grid::math::Real;
 use sph_core::{DfsphParams, Muller2003Params, SphError, TimeStep, WcsphParams};
 
 use crate::dam_break::{DamBreak, SolverChoice};
 use crate::error::Result;
+use crate::probe::ModeName;
 use crate::table::Table;
+
+/// How far outside the container a particle may end a run and still count as inside,
+/// metres: the rounding of a push-out onto a wall (the penetration baseline leaves
+/// particles exactly on it, up to 2e-16 m beyond).
+pub const CONTAINMENT_TOLERANCE: Real = 1e-9;
 
 /// What the study runs.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -102,7 +108,24 @@ pub struct StabilityStudy {
 /// # Errors
 /// A scene that cannot be built (a blow-up is a result, not an error).
 pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Result<StabilityRun> {
-    let scene = config.scene(solver, dt);
+    run_one_with_mode(config, solver, ModeName::Predictive, dt)
+}
+
+/// Runs one solver at one step with the container's walls resolved by `mode` (the study
+/// itself uses [`ModeName::Predictive`]; [`crate::studies::stability_modes`] the others).
+///
+/// # Errors
+/// As [`run_one`].
+pub fn run_one_with_mode(
+    config: &StabilityConfig,
+    solver: SolverChoice,
+    mode: ModeName,
+    dt: Real,
+) -> Result<StabilityRun> {
+    let scene = DamBreak {
+        mode,
+        ..config.scene(solver, dt)
+    };
     let mut sim = scene.build()?;
     let mut max_cfl: Real = 0.0;
     let mut escaped = 0;
@@ -117,17 +140,30 @@ pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Resu
         }
         Ok(())
     });
-    let inside = sim
-        .fluid()
-        .positions
-        .iter()
-        .all(|p| scene.container_bounds().contains(p));
+    let container = scene.container_bounds();
+    let inside = sim.fluid().positions.iter().all(|p| {
+        (0..3).all(|k| {
+            p[k] >= container.min[k] - CONTAINMENT_TOLERANCE
+                && p[k] <= container.max[k] + CONTAINMENT_TOLERANCE
+        })
+    });
     let failure = match outcome {
         Ok(_) if escaped == 0 && inside => None,
         Ok(_) if escaped > 0 => Some(format!("{escaped} particles left the container")),
         Ok(_) => Some("a particle ended outside the container".to_string()),
         Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => Some(e.to_string()),
         Err(e) => return Err(e.into()),
+    };
+    // A run that stays in its box but keeps the fluid compressed is not a usable step:
+    // the study compares solvers at the same density error.
+    let settled = tail.1 == 0 || tail.0 / (tail.1 as Real) < SETTLED_DENSITY_ERROR;
+    let failure = match failure {
+        None if !settled => Some(format!(
+            "did not settle: mean compression {:.2}% over the last fifth of the run (bound {}%)",
+            100.0 * tail.0 / tail.1 as Real,
+            100.0 * SETTLED_DENSITY_ERROR
+        )),
+        f => f,
     };
     let stable = failure.is_none();
     Ok(StabilityRun {
@@ -141,6 +177,9 @@ pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Resu
         failure,
     })
 }
+
+/// The largest mean compression over the last fifth of a run that counts as settled.
+pub const SETTLED_DENSITY_ERROR: Real = 0.01;
 
 /// Runs the study.
 ///

@@ -19,6 +19,9 @@ use harness::collide_accuracy::{self, CollideAccuracyConfig};
 use harness::probe::{self, ModeName};
 use harness::sdf_accuracy::{self, SdfAccuracyConfig};
 use harness::stability::{self, StabilityConfig};
+use harness::studies::cost_accuracy::{self, CostAccuracyConfig};
+use harness::studies::leakage::{self, LeakageConfig};
+use harness::studies::stability_modes::{self, StabilityModesConfig};
 use harness::table1;
 
 /// Particle fluids against thin walls stored as signed distance fields.
@@ -49,7 +52,6 @@ enum Command {
         #[arg(long)]
         output: PathBuf,
     },
-    /// Reproduce the paper's Table 1 (and its membrane variant): table1.{json,csv,md}.
     /// Runs a scene: frames, checkpoints and `summary.json` in the output directory.
     Run {
         /// The scene file; without one, the built-in scene: fluid poured from a pipe onto
@@ -68,13 +70,14 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Reproduce the paper's Table 1 (and its membrane variant): table1.{json,csv,md}.
     Table1 {
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
     /// Error against time step per shape and collision mode, against analytic reflections:
-    /// collide_accuracy.{json,md}.
+    /// collide_accuracy.{json,md} and a plot per shape, collide_accuracy_<shape>.svg.
     CollideAccuracy {
         /// Output directory.
         #[arg(long, default_value = "results")]
@@ -86,6 +89,42 @@ enum Command {
     /// The largest stable step per solver on a dam break, and what fails beyond it:
     /// stability.{json,md}.
     Stability {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Leaks against the time step per collision mode, for the pipe onto a membrane and
+    /// the cup: leakage.{json,md} and leakage_<scene>.svg.
+    Leakage {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
+        /// The directory of the scene files.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+    },
+    /// Wall time against accuracy per collision mode on the pipe onto a membrane, against
+    /// a fine-step reference: cost_accuracy.{json,md,svg} and cost_accuracy_leaks.svg.
+    CostAccuracy {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A small size that runs in seconds.
+        #[arg(long)]
+        quick: bool,
+        /// The directory of the scene files.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+    },
+    /// The largest stable step per solver and collision mode on a dam break, and what
+    /// fails beyond it: stability_modes.{json,md}.
+    StabilityModes {
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -224,6 +263,7 @@ where
             };
             let study = collide_accuracy::run(&config).context("collision accuracy study")?;
             write_study(&out, "collide_accuracy", &study, &study.to_markdown())?;
+            report_plots(&study.write_plots(&out)?);
         }
         Command::Stability { out, quick } => {
             let config = if quick {
@@ -233,6 +273,35 @@ where
             };
             let study = stability::run(&config).context("stability study")?;
             write_study(&out, "stability", &study, &study.to_markdown())?;
+        }
+        Command::Leakage { out, quick, scenes } => {
+            let config = if quick {
+                LeakageConfig::quick()
+            } else {
+                LeakageConfig::default()
+            };
+            let study = leakage::run(&config.with_scenes_dir(scenes)).context("leakage study")?;
+            write_study(&out, "leakage", &study, &study.to_markdown())?;
+            report_plots(&study.write_plots(&out)?);
+        }
+        Command::CostAccuracy { out, quick, scenes } => {
+            let config = if quick {
+                CostAccuracyConfig::quick()
+            } else {
+                CostAccuracyConfig::default()
+            };
+            let study = cost_accuracy::run(&config.with_scenes_dir(scenes)).context("cost-accuracy study")?;
+            write_study(&out, "cost_accuracy", &study, &study.to_markdown())?;
+            report_plots(&study.write_plots(&out)?);
+        }
+        Command::StabilityModes { out, quick } => {
+            let config = if quick {
+                StabilityModesConfig::quick()
+            } else {
+                StabilityModesConfig::default()
+            };
+            let study = stability_modes::run(&config).context("stability-modes study")?;
+            write_study(&out, "stability_modes", &study, &study.to_markdown())?;
         }
         Command::SdfAccuracy { out, quick } => {
             let config = if quick {
@@ -260,6 +329,12 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
+}
+
+fn report_plots(files: &[PathBuf]) {
+    for f in files {
+        println!("wrote {}", f.display());
+    }
 }
 
 fn write_study<T: serde::Serialize>(

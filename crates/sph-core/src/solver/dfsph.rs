@@ -20,6 +20,10 @@ const MIN_NEIGHBOURS_FOR_DIVERGENCE: Real = 20.0;
 /// Particles per chunk of the neighbour lists (see [`NeighbourGrid::split_pairs`]).
 const NEIGHBOUR_CHUNK: usize = crate::neighbour::CHUNK;
 
+/// Relaxation of the projected Jacobi iterations: 1 diverges on the dam break's first
+/// step, 0.35 needs over 100 iterations at a plate impact, 0.5 converges on both.
+const RELAXATION: Real = 0.5;
+
 /// Neighbours of a particle inside a rest lattice at `h = 2s`: 6 + 12 + 8 within `2s`.
 const BULK_NEIGHBOURS: Real = 26.0;
 
@@ -27,8 +31,9 @@ const BULK_NEIGHBOURS: Real = 26.0;
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DfsphParams {
-    /// Tolerance of the constant-density solve: the mean predicted compression, relative
-    /// to the rest density (1e-3 is 0.1%).
+    /// Tolerance of the constant-density solve: the mean predicted density error relative
+    /// to the rest density (1e-3 is 0.1%), counting compression, and expansion where
+    /// pressure remains that could be lowered.
     pub density_tolerance: Real,
     /// Tolerance of the divergence-free solve: the mean compression rate times `dt`,
     /// relative to the rest density; 0 skips the solve.
@@ -69,8 +74,10 @@ impl Default for DfsphParams {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureSolver {
-    /// Jacobi iterations on the operator's diagonal (unrelaxed, as in the paper); each
-    /// iteration also updates which particles are compressed.
+    /// Projected Jacobi iterations on the operator's diagonal, relaxed by
+    /// 0.5 (unrelaxed iterations diverge once pressure may also fall), with
+    /// the relaxation halved for a particle whose increment changes sign; each iteration
+    /// also updates which particles are compressed.
     #[default]
     Jacobi,
     /// `faer`'s matrix-free conjugate gradient with a Jacobi preconditioner, on the
@@ -90,11 +97,15 @@ pub enum PressureSolver {
 ///
 /// Both solves work on the pressure-like unknowns
 /// `k_i = (rho*_i - rho0) / (dt² D_i)`, `D_i = |Σ m ∇W_ij + rho0 ∇Z_i|² + Σ |m ∇W_ij|²`,
-/// applied as `v_i -= dt (Σ m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i)`, by relaxed Jacobi
-/// iterations or by conjugate gradients ([`PressureSolver`]); both are warm-started from
-/// the previous step's total. A solve that misses its tolerance within
-/// `max_iterations` stops the run with [`SphError::NotConverged`] (the policy: a step is
-/// never silently taken with an unconverged pressure).
+/// applied as `v_i -= dt (Σ m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i)`, by projected Jacobi
+/// iterations or by conjugate gradients ([`PressureSolver`]). The unknowns are kept at
+/// `k >= 0` (pressure pushes, never pulls) but may fall as well as rise within a solve,
+/// so the warm start, the previous step's total, is undone where it no longer fits:
+/// with increments clamped at zero instead, a particle's total could only grow, and an
+/// impact's pressure was applied again every later step (a lone particle was thrown at
+/// 6000 m/s). A solve that misses its tolerance within `max_iterations` stops the run
+/// with [`SphError::NotConverged`] (the policy: a step is never silently taken with an
+/// unconverged pressure; the driver restores the step's start velocities).
 #[derive(Clone, Debug)]
 pub struct Dfsph {
     params: DfsphParams,
@@ -108,6 +119,8 @@ pub struct Dfsph {
     /// Accumulated unknowns of this step.
     total: Vec<Real>,
     residual: Vec<Real>,
+    /// Per-particle relaxation of the current solve.
+    relax: Vec<Real>,
     scratch: Vec<Vector>,
     grads: Vec<Vector>,
 }
@@ -136,6 +149,7 @@ impl Dfsph {
             warm_divergence: Vec::new(),
             total: Vec::new(),
             residual: Vec::new(),
+            relax: Vec::new(),
             scratch: Vec::new(),
             grads: Vec::new(),
         })
@@ -339,7 +353,13 @@ impl Dfsph {
         let n = v.len();
         let p = self.params;
         let dt = step.dt;
-        for a in [&mut self.factor, &mut self.k, &mut self.total, &mut self.residual] {
+        for a in [
+            &mut self.factor,
+            &mut self.k,
+            &mut self.total,
+            &mut self.residual,
+            &mut self.relax,
+        ] {
             a.resize(n, 0.0);
         }
         self.warm_density.resize(n, 0.0);
@@ -400,6 +420,12 @@ impl Dfsph {
     }
 
     /// Runs one pressure solve on `v`; returns (iterations, final residual).
+    ///
+    /// Projected Jacobi on the total unknowns `k >= 0`: each iteration moves `k_i` by
+    /// `RELAXATION * e_i / (s D_i)`, where `e_i` is the predicted error, taken whole where
+    /// the particle is compressed and, where it expands, only down to `k_i = 0`. Pressure
+    /// can thus fall as well as rise: a warm start or an iteration that overshoots is
+    /// undone rather than applied again every later step.
     fn solve(
         &mut self,
         step: &Step<'_>,
@@ -426,36 +452,58 @@ impl Dfsph {
                 Solve::Divergence => &self.warm_divergence,
                 Solve::Density => &self.warm_density,
             };
-            self.k
+            let factor = &self.factor;
+            self.total
                 .par_iter_mut()
                 .zip(warm.par_iter())
-                .for_each(|(k, w)| *k = w / scale);
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(i, (t, w))| {
+                    *t = if factor[i] > 0.0 && takes_part(step, which, i) {
+                        (w / scale).max(0.0)
+                    } else {
+                        0.0
+                    };
+                });
         }
         let mut iterations = 0;
         if p.pressure_solver == PressureSolver::ConjugateGradient {
             iterations = self.conjugate_gradient(step, v, which, tolerance, step_index)?;
         }
-        step.apply(v, &self.k, &mut self.scratch);
-        self.total.copy_from_slice(&self.k);
+        step.apply(v, &self.total, &mut self.scratch);
 
         let mut residual;
+        let mut sweeps = 0;
         loop {
-            // The residual per particle and this iteration's unknowns.
+            // The residual per particle and this iteration's increments.
             let vv: &[Vector] = v;
             let factor = &self.factor;
+            let total = &self.total;
+            // Conjugate gradients may have counted iterations already.
+            let first = sweeps == 0;
+            sweeps += 1;
             self.residual
                 .par_iter_mut()
                 .zip(self.k.par_iter_mut())
+                .zip(self.relax.par_iter_mut())
                 .enumerate()
                 .with_min_len(256)
-                .for_each(|(i, (r, k))| {
-                    // Only compression is corrected.
-                    let e = error_of(step, vv, which, i);
-                    *r = e;
-                    *k = match which {
-                        Solve::Divergence => e / dt * factor[i],
-                        Solve::Density => e / (dt * dt) * factor[i],
+                .for_each(|(i, ((r, k), w))| {
+                    let f = factor[i];
+                    let e = match error_of(step, vv, which, i) {
+                        // Expansion is removed only as far as the pressure it came from.
+                        Some(e) if f > 0.0 => e.max(-total[i] * scale / f),
+                        _ => 0.0,
                     };
+                    *r = e.abs();
+                    if first {
+                        *w = RELAXATION;
+                    } else if e * *k < 0.0 {
+                        // The increment flipped sign: this particle overshoots (particles
+                        // nearly on top of one another each correct the same error).
+                        *w *= 0.5;
+                    }
+                    *k = *w * e / scale * f;
                 });
             let mean = ordered_sum(&self.residual) / n.max(1) as Real;
             residual = match which {
@@ -480,7 +528,9 @@ impl Dfsph {
             self.total
                 .par_iter_mut()
                 .zip(self.k.par_iter())
-                .for_each(|(t, k)| *t += k);
+                .with_min_len(1024)
+                // Clamped against rounding: `t - t` may come out a hair below zero.
+                .for_each(|(t, k)| *t = (*t + k).max(0.0));
             iterations += 1;
         }
         let warm = match which {
@@ -494,27 +544,35 @@ impl Dfsph {
     }
 }
 
-/// Per-particle error of a solve: the predicted compression (density, kg/m³) or the
-/// compression rate (divergence, kg/(m³ s)), clamped at zero where nothing is corrected.
-fn error_of(step: &Step<'_>, v: &[Vector], which: Solve, i: usize) -> Real {
-    let rate = step.compression_rate(i, v);
+/// Whether particle `i` takes part in the solve: all do in the density solve; in the
+/// divergence solve only those with enough neighbours (walls counting with the neighbours
+/// they stand for), since at a free surface the velocity divergence is no compression.
+fn takes_part(step: &Step<'_>, which: Solve, i: usize) -> bool {
     match which {
+        Solve::Density => true,
         Solve::Divergence => {
             let wall = if step.wall_volume.is_empty() {
                 0.0
             } else {
                 step.wall_volume[i]
             };
-            if (step.grid.neighbours(i).len() as Real) + BULK_NEIGHBOURS * wall
-                < MIN_NEIGHBOURS_FOR_DIVERGENCE
-            {
-                0.0
-            } else {
-                rate.max(0.0)
-            }
+            (step.grid.neighbours(i).len() as Real) + BULK_NEIGHBOURS * wall >= MIN_NEIGHBOURS_FOR_DIVERGENCE
         }
-        Solve::Density => (step.rho[i] + step.dt * rate - step.rho0).max(0.0),
     }
+}
+
+/// Per-particle error of a solve, signed: the predicted compression (density, kg/m³) or
+/// the compression rate (divergence, kg/(m³ s)); `None` for a particle the solve leaves
+/// alone (see [`takes_part`]).
+fn error_of(step: &Step<'_>, v: &[Vector], which: Solve, i: usize) -> Option<Real> {
+    if !takes_part(step, which, i) {
+        return None;
+    }
+    let rate = step.compression_rate(i, v);
+    Some(match which {
+        Solve::Divergence => rate,
+        Solve::Density => step.rho[i] + step.dt * rate - step.rho0,
+    })
 }
 
 /// `s D(G(k))` on the particles of `active`, the others held at `k = 0`.
@@ -639,7 +697,8 @@ impl faer::matrix_free::Precond<f64> for DiagonalPreconditioner {}
 
 impl Dfsph {
     /// Solves the pressure system of `which` by conjugate gradients from the warm start in
-    /// `self.k`, leaving the solution in `self.k` (uncorrected `v`); returns iterations.
+    /// `self.total`, leaving the solution, clamped at zero, in `self.total` (uncorrected
+    /// `v`); returns iterations.
     fn conjugate_gradient(
         &mut self,
         step: &Step<'_>,
@@ -659,14 +718,14 @@ impl Dfsph {
         let errors: Vec<Real> = (0..n)
             .into_par_iter()
             .with_min_len(256)
-            .map(|i| error_of(step, v, which, i))
+            .map(|i| error_of(step, v, which, i).unwrap_or(0.0).max(0.0))
             .collect();
         let active: Vec<u32> = (0..n as u32)
             .filter(|&i| errors[i as usize] > 0.0 && self.factor[i as usize] > 0.0)
             .collect();
         let m = active.len();
         if m == 0 {
-            self.k.iter_mut().for_each(|k| *k = 0.0);
+            self.total.iter_mut().for_each(|k| *k = 0.0);
             return Ok(0);
         }
         let op = PressureOperator {
@@ -678,7 +737,7 @@ impl Dfsph {
             inverse: active.iter().map(|&i| self.factor[i as usize] / scale).collect(),
         };
         let b = faer::Mat::from_fn(m, 1, |r, _| errors[active[r] as usize]);
-        let mut x = faer::Mat::from_fn(m, 1, |r, _| self.k[active[r] as usize]);
+        let mut x = faer::Mat::from_fn(m, 1, |r, _| self.total[active[r] as usize]);
         // The solve's residual is in the error's units; a root-mean-square error at the
         // tolerance bounds the mean error the Jacobi solve measures.
         let target = match which {
@@ -720,10 +779,44 @@ impl Dfsph {
             // and let the Jacobi iterations finish the solve.
             Err(_) => 0,
         };
-        self.k.iter_mut().for_each(|k| *k = 0.0);
+        // The linear solve knows no `k >= 0`; the projected iterations after it do.
+        self.total.iter_mut().for_each(|k| *k = 0.0);
         for (r, &i) in active.iter().enumerate() {
-            self.k[i as usize] = x[(r, 0)];
+            self.total[i as usize] = x[(r, 0)].max(0.0);
         }
         Ok(iterations)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{Bounds, Point};
+    use crate::sim::{Simulation, SimulationConfig};
+
+    /// A fluid at rest given the warm start of a long-past impact: the projected iterations
+    /// undo it within the step instead of applying it again (a total that can only grow
+    /// kept such a pressure for good).
+    #[test]
+    fn a_warm_start_that_no_longer_fits_is_undone() {
+        let mut config = SimulationConfig::new(
+            Bounds::new(Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0)),
+            0.01,
+        );
+        config.gravity = Vector::zeros();
+        let solver = Dfsph::new(DfsphParams::default()).unwrap();
+        let mut sim = Simulation::without_walls(config, Box::new(solver)).unwrap();
+        let block = Bounds::new(Point::new(0.0, 0.0, 0.0), Point::new(0.2, 0.2, 0.2));
+        sim.add_block(&block, Vector::zeros()).unwrap();
+        let n = sim.fluid().len();
+        let mut snapshot = sim.snapshot();
+        // Stored as k dt² (density) and k dt (divergence): some 10⁵ Pa at dt = 0.01 s.
+        snapshot.solver_state = vec![vec![1e-3; n], vec![1e-1; n]];
+        sim.restore(snapshot).unwrap();
+        let report = sim.step().unwrap();
+        let state = sim.snapshot().solver_state;
+        let largest = state.iter().flatten().fold(0.0, |a: Real, w| a.max(*w));
+        assert!(largest < 1e-4, "warm start kept: {largest}");
+        assert!(report.max_speed < 0.5, "{} m/s", report.max_speed);
     }
 }
