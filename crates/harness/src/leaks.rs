@@ -348,6 +348,12 @@ impl LeakCounter {
             .collect()
     }
 
+    /// Leaked particles so far, all bodies together (a particle that leaked through two
+    /// bodies counts twice), without building the per-body list.
+    pub fn total(&self) -> usize {
+        self.bodies.iter().map(|b| b.leaked.count).sum()
+    }
+
     /// The ids that leaked through each body, in body order, each list ascending (for
     /// debugging and checkpoints; [`LeakCounter::restore`] takes them back).
     pub fn leaked_ids(&self) -> Vec<Vec<u32>> {

@@ -364,7 +364,7 @@ impl Runner<'_> {
                 steps: self.sim.steps(),
                 particles: self.sim.fluid().len(),
                 frames: self.state.frame_times.len(),
-                leaked: self.counter.leaked().iter().map(|(_, n)| n).sum(),
+                leaked: self.counter.total(),
                 wall_seconds: self.state.wall_seconds + clock.elapsed().as_secs_f64(),
             });
             if flow == Flow::Stop {

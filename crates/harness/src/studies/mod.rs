@@ -153,7 +153,7 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: CollisionChoice, probe: Option<
         steps: sim.steps(),
         simulated_time: sim.time(),
         emitted,
-        leaked: counter.leaked().iter().map(|(_, n)| n).sum(),
+        leaked: counter.total(),
         max_cfl,
         wall_time,
         samples,
