@@ -62,8 +62,10 @@ impl From<crate::body::LoadedBody> for Wall {
 /// Bodies are resolved one after another, per particle: the first moves the particle over
 /// the step; each later body re-runs the step from the start position along the straight
 /// chord to where the earlier bodies left the particle (the step itself when none touched
-/// it), and a contact it finds replaces the earlier result. A particle that touches two
-/// bodies in one step therefore keeps the later contact, evaluated along the chord. Each
+/// it), and a contact it finds replaces the earlier result. Because that response can
+/// carry the particle into a body already passed, the bodies are gone over again until
+/// none finds a contact on the final chord (a bounded number of rounds; a particle that
+/// does not settle stays at its start and is counted in [`BoundaryReport::held`]). Each
 /// body culls on its own, so far walls cost a bounds lookup per particle.
 pub struct SdfWalls {
     walls: Vec<Wall>,
@@ -148,39 +150,23 @@ impl Boundary for SdfWalls {
         let mode = &*self.mode;
         let cull = self.options.cull;
         // Fixed chunks reduced in order: the same report for any thread count.
-        let reports: Vec<PassReport> = positions
+        let reports: Vec<(PassReport, usize)> = positions
             .par_chunks_mut(CHUNK_SIZE)
             .zip(velocities.par_chunks_mut(CHUNK_SIZE))
             .map(|(ps, vs)| {
                 let mut report = PassReport::default();
+                let mut held = 0;
                 for (p, v) in ps.iter_mut().zip(vs.iter_mut()) {
-                    let Some((first, rest)) = ctxs.split_first() else {
-                        *p += *v * dt;
-                        continue;
-                    };
-                    let start = *p;
-                    let mut touched = resolve_one(mode, first, cull, p, v, &mut report) > 0;
-                    for ctx in rest {
-                        // Without an earlier contact the particle's path is the straight step
-                        // itself; after one, the chord from the start to where it ended.
-                        let (mut q, mut u) = if touched {
-                            (start, (*p - start) / dt)
-                        } else {
-                            (start, *v)
-                        };
-                        if resolve_one(mode, ctx, cull, &mut q, &mut u, &mut report) > 0 {
-                            *p = q;
-                            *v = u;
-                            touched = true;
-                        }
-                    }
+                    held += usize::from(!resolve_walls(mode, &ctxs, cull, dt, p, v, &mut report));
                 }
-                report
+                (report, held)
             })
             .collect();
         let mut total = PassReport::default();
-        for r in &reports {
+        let mut held = 0;
+        for (r, h) in &reports {
             total.merge(r);
+            held += h;
         }
         Ok(BoundaryReport {
             tested: total.tested,
@@ -188,6 +174,7 @@ impl Boundary for SdfWalls {
             hits: total.hits,
             contacts: total.bounces,
             started_inside: total.started_inside,
+            held,
         })
     }
 
@@ -216,6 +203,77 @@ impl Boundary for SdfWalls {
         }
         Ok(moved)
     }
+}
+
+/// How many times the walls are gone over for one particle before its path is taken as
+/// unsettled: two rounds suffice where two walls meet at a right angle.
+const MAX_ROUNDS: usize = 4;
+
+/// Resolves one particle against every wall; returns whether the walls settled on one
+/// path (the particle is held at its start otherwise).
+///
+/// The walls are taken in turn, each from the start position along the chord to where
+/// the earlier walls left the particle (the straight step until one touches it). A
+/// later wall's response can carry the particle into an earlier one (sliding down a side
+/// wall into a plate that meets it), so the walls are gone over again, in turn, until
+/// every other wall has found no contact on the chord since the last change: the end is
+/// then valid for all of them. A particle whose walls have not settled after
+/// [`MAX_ROUNDS`] rounds stays at its start, which was valid, with the last response's
+/// velocity.
+fn resolve_walls(
+    mode: &dyn CollisionMode,
+    ctxs: &[StepContext<'_>],
+    cull: bool,
+    dt: Real,
+    p: &mut Point,
+    v: &mut Vector,
+    report: &mut PassReport,
+) -> bool {
+    let n = ctxs.len();
+    let start = *p;
+    let mut touched = false;
+    // Walls in a row, the changing one included, that left the path as it was.
+    let mut quiet = 0;
+    let mut evaluations = 0;
+    while quiet < n {
+        if evaluations == MAX_ROUNDS * n {
+            *p = start;
+            return false;
+        }
+        let ctx = &ctxs[evaluations % n];
+        // After the first round only contacts are counted: the particle was tested once.
+        let mut again = PassReport::default();
+        let counts = if evaluations < n { &mut *report } else { &mut again };
+        // The straight step until a wall touches the particle, then the chord from the
+        // start to where the walls left it.
+        let (mut q, mut u) = if touched {
+            (start, (*p - start) / dt)
+        } else {
+            (start, *v)
+        };
+        let changed = resolve_one(mode, ctx, cull, &mut q, &mut u, counts) > 0;
+        if changed || !touched {
+            // Untouched, `q` is the free end `start + v dt`, the same for every wall.
+            *p = q;
+        }
+        if changed {
+            *v = u;
+        }
+        if evaluations >= n {
+            report.bounces += again.bounces;
+            report.max_residual_penetration = report
+                .max_residual_penetration
+                .max(again.max_residual_penetration);
+        }
+        if changed {
+            touched = true;
+            quiet = 1;
+        } else {
+            quiet += 1;
+        }
+        evaluations += 1;
+    }
+    true
 }
 
 #[cfg(test)]
@@ -292,5 +350,67 @@ mod tests {
         assert!((p[1].y - 0.45).abs() < 1e-9, "{}", p[1].y);
         assert!((p[2] - Point::new(0.1, 0.25, 0.0)).norm() < 1e-12);
         assert_eq!(v[0], Vector::new(0.0, 3.0, 0.0));
+    }
+
+    /// A plate 1 cm thick that reaches into a side wall, both inelastic, the plate
+    /// first: a particle that the plate stops slides into the wall, whose response sends
+    /// it down the wall into the plate unless the plate is gone over again.
+    fn plate_and_side_wall() -> SdfWalls {
+        let domain = Aabb::new(Point::new(-0.2, 0.3, -0.2), Point::new(1.2, 0.8, 0.2));
+        let spec = GridSpec::covering(&domain, 0.005).unwrap();
+        let plate = Shape::Cuboid {
+            min: Point::new(0.0, 0.5, -0.2),
+            max: Point::new(1.04, 0.51, 0.2),
+        };
+        let wall = Shape::Plane {
+            point: Point::new(1.0, 0.0, 0.0),
+            normal: -Vector::x(),
+        };
+        let inelastic = |grid| Wall {
+            restitution: 0.0,
+            ..Wall::new(grid)
+        };
+        SdfWalls::new(
+            vec![
+                inelastic(sample_shape(&plate, spec.clone()).unwrap()),
+                inelastic(sample_shape(&wall, spec).unwrap()),
+            ],
+            crate::probe::ModeName::Predictive.mode(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_particle_sliding_off_one_wall_is_held_by_the_one_before() {
+        use rand::{Rng, SeedableRng};
+        let walls = plate_and_side_wall();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 20_000;
+        let mut p: Vec<Point> = (0..n)
+            .map(|_| Point::new(rng.random_range(0.9..0.999), rng.random_range(0.515..0.6), 0.0))
+            .collect();
+        let mut v: Vec<Vector> = (0..n)
+            .map(|_| Vector::new(rng.random_range(0.0..3.0), rng.random_range(-4.0..0.0), 0.0))
+            .collect();
+        // The case that went through: 5 mm over the plate, 5 mm from the wall.
+        p[0] = Point::new(0.995, 0.515, 0.0);
+        v[0] = Vector::new(1.0, -2.0, 0.0);
+        let start = p.clone();
+        let r = walls.advance(&mut p, &mut v, 0.05).unwrap();
+        assert!(r.hits > n / 2, "{r:?}");
+        assert_eq!(r.held, 0, "{r:?}");
+        for (i, (q, s)) in p.iter().zip(&start).enumerate() {
+            assert!(q.x <= 1.0, "particle {i} from {s} ended beyond the wall at {q}");
+            // Above the plate, never in it or under it (it started above).
+            assert!(
+                q.y >= 0.51 - 1e-9,
+                "particle {i} from {s} ended in the plate at {q}"
+            );
+        }
+        assert!(
+            (p[0].y - 0.51).abs() < 1e-3 && (p[0].x - 1.0).abs() < 1e-3,
+            "{}",
+            p[0]
+        );
     }
 }

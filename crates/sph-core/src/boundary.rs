@@ -33,6 +33,10 @@ pub struct BoundaryReport {
     pub contacts: usize,
     /// Particles that started the step inside a wall (per wall; then projected out).
     pub started_inside: usize,
+    /// Particles whose contacts with several walls did not settle on one path within the
+    /// boundary's bound on rounds; they stay where the step began.
+    #[serde(default)]
+    pub held: usize,
 }
 
 impl BoundaryReport {
@@ -43,6 +47,7 @@ impl BoundaryReport {
         self.hits += o.hits;
         self.contacts += o.contacts;
         self.started_inside += o.started_inside;
+        self.held += o.held;
     }
 }
 
