@@ -640,3 +640,76 @@ fn motion_start_is_where_each_particle_began_its_move() {
     sim.track_motion(false);
     assert!(sim.motion_start().is_none());
 }
+
+/// A dam break whose pressure solve may run only a few iterations: its steps at
+/// 0.02 s do not converge, halves of them do.
+fn hasty_dfsph(dt: Real, halvings: u32) -> DamBreak {
+    let mut scene = small_dam(
+        SolverChoice::Dfsph(DfsphParams {
+            max_iterations: 6,
+            ..DfsphParams::default()
+        }),
+        dt,
+    );
+    scene.limits.max_step_halvings = halvings;
+    scene
+}
+
+/// With halvings allowed, the steps that fail are taken again in halves and the run
+/// completes, in steps that still add up to the simulated time.
+#[test]
+fn failed_steps_are_halved_when_the_limits_allow() {
+    let err = hasty_dfsph(2e-2, 0)
+        .build()
+        .unwrap()
+        .run_until(0.5, |_, _| Ok(()))
+        .unwrap_err();
+    assert!(matches!(err, SphError::NotConverged { .. }), "{err}");
+
+    let mut sim = hasty_dfsph(2e-2, 4).build().unwrap();
+    let mut total = 0.0;
+    let mut halved = 0;
+    let mut deepest = 0;
+    sim.run_until(0.5, |_, r| {
+        total += r.dt;
+        halved += usize::from(r.halvings > 0);
+        deepest = deepest.max(r.halvings);
+        assert!(
+            (r.dt - 2e-2 / Real::from(1u32 << r.halvings)).abs() < 1e-15,
+            "{r:?}"
+        );
+        Ok(())
+    })
+    .unwrap();
+    assert!(halved > 0 && deepest <= 4, "{halved} halved, deepest {deepest}");
+    assert!((total - sim.time()).abs() < 1e-12 && sim.time() >= 0.5 * (1.0 - 1e-12));
+    let container = Bounds::new(Point::origin(), Point::new(0.64, 0.64, 0.32));
+    assert!(sim.fluid().positions.iter().all(|p| container.contains(p)));
+}
+
+/// A snapshot taken between the two halves of a failed step continues bitwise: the
+/// halves still to take are part of the state.
+#[test]
+fn a_snapshot_between_halves_continues_bitwise() {
+    let scene = hasty_dfsph(2e-2, 4);
+    let mut sim = scene.build().unwrap();
+    let mut snapshot = None;
+    while snapshot.is_none() {
+        let r = sim.step().unwrap();
+        if r.halvings > 0 && !sim.snapshot().pending_steps.is_empty() {
+            snapshot = Some(sim.snapshot());
+        }
+    }
+    let snapshot = snapshot.unwrap();
+    for _ in 0..20 {
+        sim.step().unwrap();
+    }
+    let mut again = scene.build().unwrap();
+    again.restore(snapshot).unwrap();
+    for _ in 0..20 {
+        again.step().unwrap();
+    }
+    assert_eq!(again.time().to_bits(), sim.time().to_bits());
+    assert_eq!(again.fluid().positions, sim.fluid().positions);
+    assert_eq!(again.fluid().velocities, sim.fluid().velocities);
+}

@@ -26,6 +26,8 @@ struct Header<S> {
     next_id: u32,
     emitters: Vec<Real>,
     solver: String,
+    #[serde(default)]
+    pending_steps: Vec<(Real, u32)>,
     run: S,
 }
 
@@ -41,6 +43,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
         next_id: snapshot.next_id,
         emitters: snapshot.emitters.clone(),
         solver: snapshot.solver.clone(),
+        pending_steps: snapshot.pending_steps.clone(),
         run,
     };
     let json = serde_json::to_vec(&header).map_err(|e| HarnessError::Invalid {
@@ -153,6 +156,7 @@ pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)
         emitters: header.emitters,
         solver: header.solver,
         solver_state,
+        pending_steps: header.pending_steps,
     };
     Ok((snapshot, header.run))
 }
@@ -210,6 +214,7 @@ mod tests {
             emitters: vec![0.0125],
             solver: "dfsph".into(),
             solver_state: vec![vec![1.0, 2.0], vec![]],
+            pending_steps: vec![(0.0025, 1)],
         }
     }
 

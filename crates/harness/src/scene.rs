@@ -13,6 +13,7 @@
 //!   "fluid": [{"min": [-0.2, 0.5, -0.2], "max": [0.2, 0.9, 0.2]}],
 //!   "bodies": [{"name": "membrane", "shape": {"kind": "box", "min": [-0.5, 0.3, -0.5], "max": [0.5, 0.3, 0.5]},
 //!               "shell": true, "thickness": 0.012, "cell_size": 0.01}],
+//!   "limits": {"max_step_halvings": 2},
 //!   "output": {"frame_rate": 30, "formats": ["vtk", "ply"]}
 //! }
 //! ```
@@ -240,6 +241,18 @@ pub struct LimitsDesc {
     /// The largest mean compression (0.3 is 30%).
     #[serde(default = "default_density_error")]
     pub max_density_error: Positive,
+    /// How many times a failing step may be halved (see [`sph_core::Limits`]); 0, the
+    /// default, stops the run at the first failure.
+    #[serde(default)]
+    pub max_step_halvings: u32,
+    /// The mean compression a step may leave before it is halved, when halvings are
+    /// allowed (0.1 is 10%).
+    #[serde(default = "default_halve_above")]
+    pub halve_above: Positive,
+}
+
+fn default_halve_above() -> Positive {
+    Positive(Limits::default().halve_above)
 }
 
 impl Default for LimitsDesc {
@@ -247,6 +260,8 @@ impl Default for LimitsDesc {
         Self {
             max_speed: None,
             max_density_error: default_density_error(),
+            max_step_halvings: 0,
+            halve_above: default_halve_above(),
         }
     }
 }
@@ -345,6 +360,16 @@ impl LoadedScene {
                     ));
                 }
             }
+        }
+        if scene.limits.max_step_halvings > sph_core::MAX_STEP_HALVINGS {
+            return Err(fault(
+                "limits.max_step_halvings",
+                format!(
+                    "{} halvings would shorten a step below a millionth; at most {} are allowed",
+                    scene.limits.max_step_halvings,
+                    sph_core::MAX_STEP_HALVINGS
+                ),
+            ));
         }
         if scene.output.frame_rate.0 * duration > 1e6 {
             return Err(fault("output.frame_rate", "more than a million frames".into()));
@@ -494,6 +519,8 @@ impl LoadedScene {
             limits: Limits {
                 max_speed: sc.limits.max_speed.map(|v| v.0),
                 max_density_error: sc.limits.max_density_error.0,
+                max_step_halvings: sc.limits.max_step_halvings,
+                halve_above: sc.limits.halve_above.0,
             },
             max_particles: sc
                 .max_particles
@@ -721,6 +748,18 @@ mod tests {
     )]
     #[case::absurd_block(r#""spacing": 0.02"#, r#""spacing": 0.0001"#, "scene.json:7:", "GiB")]
     #[case::too_many_steps(r#""fixed": 0.005"#, r#""fixed": 1e-12"#, "scene.json:4:", "steps")]
+    #[case::too_many_halvings(
+        r#""fixed": 0.005},"#,
+        r#""fixed": 0.005}, "limits": {"max_step_halvings": 64},"#,
+        "scene.json:4:",
+        "limits.max_step_halvings"
+    )]
+    #[case::halving_bound(
+        r#""fixed": 0.005},"#,
+        r#""fixed": 0.005}, "limits": {"halve_above": -0.1},"#,
+        "scene.json:4:",
+        "halve_above"
+    )]
     #[case::thin_domain(
         r#""max": [0.5, 1.0, 0.5]"#,
         r#""max": [0.5, 1.0, -0.49]"#,

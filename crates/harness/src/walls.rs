@@ -372,7 +372,7 @@ mod tests {
         };
         SdfWalls::new(
             vec![
-                inelastic(sample_shape(&plate, spec.clone()).unwrap()),
+                inelastic(sample_shape(&plate, spec).unwrap()),
                 inelastic(sample_shape(&wall, spec).unwrap()),
             ],
             crate::probe::ModeName::Predictive.mode(),

@@ -36,6 +36,10 @@ pub enum TimeStep {
     },
 }
 
+/// The most halvings [`Limits::max_step_halvings`] may allow: a step shortened 2^20 times
+/// is a millionth of its length, beyond any use.
+pub const MAX_STEP_HALVINGS: u32 = 20;
+
 /// When a run counts as blown up.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Limits {
@@ -44,6 +48,30 @@ pub struct Limits {
     pub max_speed: Option<Real>,
     /// The largest mean compression `mean(max(rho - rho0, 0)) / rho0` (0.3 is 30%).
     pub max_density_error: Real,
+    /// How many times a step that fails may be halved (0: a failure stops the run).
+    ///
+    /// The policy: a step that fails within itself (a pressure solve that does not
+    /// converge, a speed beyond the bound or a non-finite value after the solve or the
+    /// collision pass) is taken again from its start as two steps of half its length,
+    /// each of which may be halved again, down to `dt / 2^max_step_halvings`; a failure
+    /// beyond that stops the run with the step's error. So is a step whose result is
+    /// compressed beyond [`halve_above`](Self::halve_above) on average, which costs a
+    /// second neighbour search and density pass per step while halvings are allowed.
+    /// A compression beyond
+    /// [`max_density_error`](Self::max_density_error) at the start of a step stops the
+    /// run at once: the state it was measured on is already the previous step's result.
+    #[serde(default)]
+    pub max_step_halvings: u32,
+    /// With halvings allowed, the mean compression a step may leave (0.1 is 10%): a
+    /// step whose result is more compressed is halved like a failed one. The solver's
+    /// tolerance bounds the compression it predicts; at large steps the result can
+    /// differ from the prediction by far more.
+    #[serde(default = "default_halve_above")]
+    pub halve_above: Real,
+}
+
+fn default_halve_above() -> Real {
+    0.1
 }
 
 impl Default for Limits {
@@ -51,6 +79,8 @@ impl Default for Limits {
         Self {
             max_speed: None,
             max_density_error: 0.3,
+            max_step_halvings: 0,
+            halve_above: default_halve_above(),
         }
     }
 }
@@ -128,6 +158,9 @@ pub struct StepReport {
     pub time: Real,
     /// The step's length, seconds.
     pub dt: Real,
+    /// How many times this step's planned length was halved after failures (see
+    /// [`Limits::max_step_halvings`]); 0 for a step taken as planned.
+    pub halvings: u32,
     /// The step's CFL number: max speed * dt / spacing.
     pub cfl: Real,
     /// Particles at the end of the step.
@@ -178,6 +211,11 @@ pub struct Simulation {
     same_tables: bool,
     /// Positions at the start of the last step's move, in particle order, when tracked.
     motion_start: Option<Vec<Point>>,
+    /// Steps still to take in place of a failed one: (length in seconds, halvings), the
+    /// next on top.
+    pending: Vec<(Real, u32)>,
+    /// The length of the step last begun, seconds.
+    last_dt: Real,
 }
 
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
@@ -206,6 +244,10 @@ pub struct Snapshot {
     pub solver: String,
     /// The solver's per-particle state (see [`Solver::state`]).
     pub solver_state: Vec<Vec<Real>>,
+    /// The halves of a failed step still to take: (length in seconds, halvings), the
+    /// next last (see [`Limits::max_step_halvings`]).
+    #[serde(default)]
+    pub pending_steps: Vec<(Real, u32)>,
 }
 
 impl Simulation {
@@ -245,6 +287,14 @@ impl Simulation {
             }
         }
         positive("max_density_error", config.limits.max_density_error)?;
+        positive("halve_above", config.limits.halve_above)?;
+        if config.limits.max_step_halvings > MAX_STEP_HALVINGS {
+            return Err(SphError::InvalidParameter {
+                name: "max_step_halvings",
+                value: Real::from(config.limits.max_step_halvings),
+                reason: "must be at most 20",
+            });
+        }
         if let Some(s) = config.limits.max_speed {
             positive("max_speed", s)?;
         }
@@ -287,6 +337,8 @@ impl Simulation {
             saved_velocities: Vec::new(),
             same_tables,
             motion_start: None,
+            pending: Vec::new(),
+            last_dt: 0.0,
         })
     }
 
@@ -354,6 +406,7 @@ impl Simulation {
             emitters: self.emitters.iter().map(EmitterState::travelled).collect(),
             solver: self.solver.name().to_string(),
             solver_state: self.solver.state(),
+            pending_steps: self.pending.clone(),
         }
     }
 
@@ -387,6 +440,13 @@ impl Simulation {
                 "must be finite and non-negative",
             ));
         }
+        if let Some((dt, _)) = snapshot
+            .pending_steps
+            .iter()
+            .find(|(dt, _)| !(dt.is_finite() && *dt > 0.0))
+        {
+            return Err(bad("snapshot pending step", *dt, "must be finite and positive"));
+        }
         if let Some(t) = snapshot.emitters.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(bad(
                 "snapshot nozzle travel",
@@ -410,6 +470,7 @@ impl Simulation {
         self.time = snapshot.time;
         self.steps = snapshot.steps;
         self.prepared = snapshot.prepared;
+        self.pending = snapshot.pending_steps;
         if let Some(m) = &mut self.motion_start {
             m.clear();
         }
@@ -504,9 +565,33 @@ impl Simulation {
     /// # Errors
     /// [`SphError::BlowUp`] naming the step, the particle and the CFL number; a solver's
     /// or the boundary's error. After an error the state is not advanced further.
+    ///
+    /// With [`Limits::max_step_halvings`] above 0 a step that fails within itself is taken
+    /// again as two halves (the report is the first half's; the second is the next call's).
     pub fn step(&mut self) -> Result<StepReport> {
+        let planned = self.pending.pop();
+        let halvings = planned.map_or(0, |(_, k)| k);
+        if self.config.limits.max_step_halvings == 0 {
+            return self.step_once(planned.map(|(dt, _)| dt), halvings);
+        }
+        let saved = self.snapshot();
+        match self.step_once(planned.map(|(dt, _)| dt), halvings) {
+            Err(e) if halvings < self.config.limits.max_step_halvings && may_halve(&e) => {
+                let dt = self.last_dt;
+                self.restore(saved)?;
+                self.pending.push((0.5 * dt, halvings + 1));
+                self.pending.push((0.5 * dt, halvings + 1));
+                self.step()
+            }
+            other => other,
+        }
+    }
+
+    /// One step of `dt` seconds, or of the step policy's length when `None`.
+    fn step_once(&mut self, dt: Option<Real>, halvings: u32) -> Result<StepReport> {
         let mut report = StepReport {
             projected: if self.prepared { 0 } else { self.prepare()? },
+            halvings,
             ..StepReport::default()
         };
         let t0 = Instant::now();
@@ -514,7 +599,8 @@ impl Simulation {
         let max_speed0 = max_speed(&self.fluid.velocities).0;
         let g_reach = self.config.gravity.norm();
         // The speed the step may reach, so the CFL step accounts for this step's gravity.
-        let dt = self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0));
+        let dt = dt.unwrap_or_else(|| self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0)));
+        self.last_dt = dt;
 
         self.emit(dt)?;
         report.emitted = self.scratch.len();
@@ -530,13 +616,7 @@ impl Simulation {
             return Ok(report);
         }
 
-        // Sort by cell and build the lists.
-        let order = self.grid.sort(&self.fluid.positions)?;
-        permute_with(&mut self.fluid.positions, order, &mut self.scratch_points);
-        permute_with(&mut self.fluid.velocities, order, &mut self.saved_velocities);
-        permute_with(&mut self.fluid.ids, order, &mut self.scratch_ids);
-        self.solver.reorder(order);
-        self.grid.build_lists(&self.fluid.positions);
+        self.sort_and_build_lists()?;
         let t_density = Instant::now();
         report.timings.neighbours = (t_density - t_sort).as_secs_f64();
 
@@ -615,8 +695,46 @@ impl Simulation {
         report.time = self.time;
         report.dt = dt;
         report.particles = self.fluid.len();
+        let limits = self.config.limits;
+        if halvings < limits.max_step_halvings && !self.fluid.is_empty() {
+            // The step's result, measured as the next step would: a compression the
+            // solve did not foresee (layers stacked on a wall at impact) is undone by
+            // halving this step, since the next step starts from it.
+            self.sort_and_build_lists()?;
+            self.compute_walls();
+            self.compute_densities();
+            let (after, _, densest) = self.density_error();
+            if after > limits.halve_above {
+                return Err(self.blow_up(
+                    dt,
+                    report.cfl,
+                    densest,
+                    BlowUpReason::StepCompression {
+                        error: after,
+                        bound: limits.halve_above,
+                    },
+                ));
+            }
+        }
         report.timings.other += t_after.elapsed().as_secs_f64();
         Ok(report)
+    }
+
+    /// Sorts the particles by cell, permuting every per-particle array (the motion
+    /// starts too, which stay paired with the particles), and builds the neighbour lists.
+    fn sort_and_build_lists(&mut self) -> Result<()> {
+        let order = self.grid.sort(&self.fluid.positions)?;
+        permute_with(&mut self.fluid.positions, order, &mut self.scratch_points);
+        permute_with(&mut self.fluid.velocities, order, &mut self.saved_velocities);
+        permute_with(&mut self.fluid.ids, order, &mut self.scratch_ids);
+        if let Some(m) = &mut self.motion_start
+            && m.len() == order.len()
+        {
+            permute_with(m, order, &mut self.scratch_points);
+        }
+        self.solver.reorder(order);
+        self.grid.build_lists(&self.fluid.positions);
+        Ok(())
     }
 
     /// Steps until the simulated time reaches `t_end` seconds, calling `observe` after each
@@ -860,4 +978,14 @@ fn max_speed(v: &[Vector]) -> (Real, usize, Option<usize>) {
         }
     }
     (Real::sqrt(best.0), best.1, best.2)
+}
+
+/// Whether a step's error arose within the step, so that a shorter step may avoid it
+/// (see [`Limits::max_step_halvings`]).
+fn may_halve(e: &SphError) -> bool {
+    match e {
+        SphError::NotConverged { .. } => true,
+        SphError::BlowUp { reason, .. } => !matches!(reason, BlowUpReason::DensityError { .. }),
+        _ => false,
+    }
 }
