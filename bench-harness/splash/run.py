@@ -5,7 +5,7 @@
 #
 # Scene (all lengths in metres, particle radius r, spacing 2r):
 #   container: closed box (0,0,0)-(4.0,3.0,1.6), written as a triangle mesh, static wall;
-#   fluid: N^3 particles on a cubic lattice of spacing 2r, centres at d + 2r*i (i = 0..N-1) on every axis,
+#   fluid: N^3 (or --block NX NY NZ) particles on a cubic lattice of spacing 2r, centres at d + 2r*i on every axis,
 #          d = --wall-offset (default 2r = one spacing) from the walls x=0, y=0, z=0;
 #   gravity (0,-9.81,0); support radius 4r (library default); cubic spline kernel (3D forces the precomputed cubic);
 #   WCSPH: p = k((rho/rho0)^7 - 1), k = --stiffness (default 50000 Pa; the library's own default of 50 Pa lets
@@ -32,6 +32,8 @@ def parse_args(argv):
     p.add_argument("--method", choices=sorted(METHODS), default="wcsph")
     p.add_argument("--particles-per-side", type=int, default=34, metavar="N",
                    help="fluid block of N^3 particles (default 34 = 39,304)")
+    p.add_argument("--block", type=int, nargs=3, default=None, metavar=("NX", "NY", "NZ"),
+                   help="fluid block of NX x NY x NZ particles instead of N^3 (e.g. 74 66 40 = 195,360)")
     p.add_argument("--radius", type=float, default=0.02, help="particle radius r in m (default 0.02)")
     p.add_argument("--dt", type=float, default=None,
                    help="fixed time step in s (default 5e-4 for WCSPH; DFSPH defaults to adaptive)")
@@ -92,25 +94,32 @@ def write_box_obj(path, hi):
     Path(path).write_text("\n".join(lines) + "\n")
 
 
-def fluid_block(n, r, offset):
-    """FluidBlock bounds that give n particles per axis with the first centre at `offset`.
+def fluid_block(counts, r, offset):
+    """FluidBlock bounds that give counts[k] particles along axis k with the first centre at `offset`.
 
     The library puts the first particle at start + 2r and fits round(extent / 2r) - 1 per axis,
     so start = offset - 2r and extent = (n + 1) * 2r.
     """
     lo = offset - 2.0 * r
-    hi = lo + (n + 1) * 2.0 * r
-    return [lo] * 3, [hi] * 3
+    return [lo] * 3, [lo + (n + 1) * 2.0 * r for n in counts]
+
+
+def block_counts(args):
+    """Particles per axis: --block, or --particles-per-side on every axis."""
+    return list(args.block) if args.block else [args.particles_per_side] * 3
 
 
 def build_scene(args, mesh_path, dt, cfl):
     r = args.radius
     offset = 2.0 * r if args.wall_offset is None else args.wall_offset
-    start, end = fluid_block(args.particles_per_side, r, offset)
-    last_centre = offset + (args.particles_per_side - 1) * 2.0 * r
-    for axis, top in enumerate(BOX_MAX):
-        if last_centre + offset > top + 1e-12:
-            sys.exit(f"run.py: N={args.particles_per_side} does not fit in the box along axis {axis}")
+    counts = block_counts(args)
+    if min(counts) < 1:
+        sys.exit(f"run.py: particle counts must be positive, got {counts}")
+    start, end = fluid_block(counts, r, offset)
+    for axis, (n, top) in enumerate(zip(counts, BOX_MAX)):
+        if offset + (n - 1) * 2.0 * r + offset > top + 1e-12:
+            sys.exit(f"run.py: {n} particles do not fit in the box along axis {axis}")
+    last_centre = [offset + (n - 1) * 2.0 * r for n in counts]
     config = {
         "particleRadius": r,
         "simulationMethod": METHODS[args.method],
@@ -261,7 +270,7 @@ def main(argv):
     from importlib.metadata import version as pkg_version
     import pysplishsplash as sph
 
-    n = args.particles_per_side
+    n = "x".join(str(c) for c in block_counts(args))
     name = f"{args.method}_n{n}_{'cfl' if cfl is not None else 'dt' + format(dt, 'g')}_{args.boundary}"
     root = Path(__file__).resolve().parents[2]
     out = Path(args.out_dir) if args.out_dir else root / "target" / "splash-out" / name

@@ -216,6 +216,10 @@ pub struct Simulation {
     pending: Vec<(Real, u32)>,
     /// The length of the step last begun, seconds.
     last_dt: Real,
+    /// Whether the particles are sorted and the neighbour lists, wall terms and densities
+    /// are those of the current positions (the halving check at the end of a step
+    /// computed them), so the next step need not compute them again.
+    measured: bool,
 }
 
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
@@ -339,6 +343,7 @@ impl Simulation {
             motion_start: None,
             pending: Vec::new(),
             last_dt: 0.0,
+            measured: false,
         })
     }
 
@@ -471,6 +476,7 @@ impl Simulation {
         self.steps = snapshot.steps;
         self.prepared = snapshot.prepared;
         self.pending = snapshot.pending_steps;
+        self.measured = false;
         if let Some(m) = &mut self.motion_start {
             m.clear();
         }
@@ -504,6 +510,7 @@ impl Simulation {
     /// # Errors
     /// As [`block`] and [`Fluid::add`], or [`SphError::TooLarge`] beyond `max_particles`.
     pub fn add_block(&mut self, bounds: &Bounds, velocity: Vector) -> Result<usize> {
+        self.measured = false;
         let room = self.config.max_particles.saturating_sub(self.fluid.len() as u64);
         let points = block(bounds, self.config.fluid.spacing, room)?;
         self.add_particles(&points, velocity)
@@ -514,6 +521,7 @@ impl Simulation {
     /// # Errors
     /// As [`Fluid::add`], or [`SphError::TooLarge`] beyond `max_particles`.
     pub fn add_particles(&mut self, positions: &[Point], velocity: Vector) -> Result<usize> {
+        self.measured = false;
         self.check_capacity(positions.len())?;
         self.fluid.add(positions, velocity)?;
         Ok(positions.len())
@@ -539,6 +547,7 @@ impl Simulation {
             return Ok(0);
         }
         self.prepared = true;
+        self.measured = false;
         self.boundary
             .project_out(&mut self.fluid.positions)
             .map_err(SphError::Boundary)
@@ -616,12 +625,19 @@ impl Simulation {
             return Ok(report);
         }
 
-        self.sort_and_build_lists()?;
+        // The end-of-step check of the last step measured these positions already, unless
+        // particles were added since.
+        let measured = std::mem::take(&mut self.measured) && report.emitted == 0;
+        if !measured {
+            self.sort_and_build_lists()?;
+        }
         let t_density = Instant::now();
         report.timings.neighbours = (t_density - t_sort).as_secs_f64();
 
-        self.compute_walls();
-        self.compute_densities();
+        if !measured {
+            self.compute_walls();
+            self.compute_densities();
+        }
         let (err, max_err, densest) = self.density_error();
         report.density_error = err;
         report.max_density_error = max_err;
@@ -715,6 +731,7 @@ impl Simulation {
                     },
                 ));
             }
+            self.measured = true;
         }
         report.timings.other += t_after.elapsed().as_secs_f64();
         Ok(report)
