@@ -2,6 +2,7 @@
 # Runs bench-harness/splash/run.py (SPlisHSPlasH dam-break timing) with the venv from setup.sh,
 # the system libGL.so.1 preloaded (the wheel's bundled GL dispatch library crashes on import without it)
 # and OMP_NUM_THREADS taken from --threads (default 2). All arguments go to run.py.
+# (plate.py, the block onto a thin plate with volume maps, sets both itself: run it with target/splash-venv/bin/python.)
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
