@@ -7,7 +7,7 @@ use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
 use crate::normal::{tricubic, tricubic_jet};
-use crate::toi::{time_of_impact, time_of_impact_within};
+use crate::toi::time_of_impact_within;
 
 /// How far the trilinear root is narrowed before the polish (see
 /// [`time_of_impact_within`]): far below the polish's own first step, which it therefore
@@ -29,20 +29,35 @@ pub(crate) fn resolve(
     let mut out = ParticleOutcome::default();
     let mut p = *position;
     let mut v = *velocity;
+    // The field at `p` where it is known, which lets the walk pass over the cells the
+    // path cannot reach the level in.
+    let mut phi = phi0;
     if phi0 < level {
         p = project_out(grid, p, &v, level, margin, opts.projection_iterations);
         out.projected = true;
+        phi = Real::NEG_INFINITY;
     }
     let mut remaining = ctx.dt;
+    // The field at the end of the free path, where it was sampled: after a contact the
+    // end is sampled before the walk, which both shortens the walk and gives the residual.
+    let mut phi_end = None;
     loop {
         // On a solid the contact is polished onto the tricubic level set, a few thousandths
         // of a cell from the trilinear one, so the trilinear root need not be narrowed to
         // rounding first; it is narrowed to rounding where the polish fails.
         let coarse = if smooth { COARSE_ROOT } else { 0.0 };
-        let Some(tc) = time_of_impact_within(grid, &p, &v, remaining, level, coarse) else {
+        let end = if out.contacts > 0 || out.projected {
+            let e = grid.distance(&(p + v * remaining));
+            phi_end = Some(e);
+            e
+        } else {
+            Real::NEG_INFINITY
+        };
+        let Some(tc) = time_of_impact_within(grid, &p, &v, remaining, level, coarse, [phi, end]) else {
             p += v * remaining;
             break;
         };
+        phi_end = None;
         if out.contacts >= opts.max_bounces {
             // Stay at the last contact point rather than resolve further.
             out.bounce_limit_reached = true;
@@ -57,20 +72,26 @@ pub(crate) fn resolve(
         };
         let tc = match polished {
             Some((s, _)) => s,
-            None if coarse > 0.0 => time_of_impact(grid, &p, &v, remaining, level).unwrap_or(tc),
+            None if coarse > 0.0 => {
+                time_of_impact_within(grid, &p, &v, remaining, level, 0.0, [phi, end]).unwrap_or(tc)
+            }
             None => tc,
         };
         let contact = p + v * tc;
         let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
         v = contact_response(&v, &n, ctx.restitution, ctx.friction);
         remaining = (remaining - tc).max(0.0);
-        (p, remaining) = place_outside(grid, contact, &n, &v, remaining, level, margin);
+        (p, remaining, phi) = place_outside(grid, contact, &n, &v, remaining, level, margin);
         out.contacts += 1;
     }
     *position = p;
     *velocity = v;
     if out.contacts > 0 || out.projected {
-        out.residual_penetration = ctx.penetration_at(&p);
+        // The same point as `p + v * remaining` above, so the same value as sampling it.
+        out.residual_penetration = match phi_end {
+            Some(e) => (ctx.thickness - e).max(0.0),
+            None => ctx.penetration_at(&p),
+        };
     }
     out
 }
@@ -118,7 +139,8 @@ pub(crate) fn contact_normal(
 /// surface lies just below the trilinear level set) the particle first runs on along its
 /// new velocity until it is above the level, if that takes less than half a cell and
 /// the time left, which keeps it on its reflected path; failing that it is pushed along
-/// the normal. Returns the position and the time left.
+/// the normal. Returns the position, the time left and the field there (minus infinity
+/// where it was not sampled).
 fn place_outside(
     grid: &SdfGrid,
     contact: Point,
@@ -127,18 +149,21 @@ fn place_outside(
     remaining: Real,
     level: Real,
     margin: Real,
-) -> (Point, Real) {
+) -> (Point, Real, Real) {
     let q = contact + n * margin;
     let phi = grid.distance(&q);
     if phi >= level {
-        return (q, remaining);
+        return (q, remaining, phi);
     }
     let rate = v.dot(n);
     if rate > 0.0 {
         let tau = (level - phi + margin) / rate;
         let r = q + v * tau;
-        if tau <= remaining && (v * tau).norm() <= 0.5 * grid.cell_size() && grid.distance(&r) >= level {
-            return (r, remaining - tau);
+        if tau <= remaining && (v * tau).norm() <= 0.5 * grid.cell_size() {
+            let phi = grid.distance(&r);
+            if phi >= level {
+                return (r, remaining - tau, phi);
+            }
         }
     }
     let mut q = q;
@@ -149,7 +174,7 @@ fn place_outside(
         }
         q += n * (level - phi + margin);
     }
-    (q, remaining)
+    (q, remaining, Real::NEG_INFINITY)
 }
 
 /// Moves a particle that starts below `level` out along the gradient, iterating because

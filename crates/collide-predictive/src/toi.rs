@@ -25,13 +25,22 @@ pub fn time_of_impact(
     max_time: Real,
     level: Real,
 ) -> Option<Real> {
-    time_of_impact_within(grid, start, velocity, max_time, level, 0.0)
+    let unknown = Real::NEG_INFINITY;
+    time_of_impact_within(grid, start, velocity, max_time, level, 0.0, [unknown; 2])
 }
 
 /// [`time_of_impact`] with the root in its cell narrowed only to `tolerance` (in units of
 /// the path's parameter across the cell; 0 narrows to rounding): the time returned is
 /// still on the free side, within about `tolerance` of the cell's crossing time before
 /// the root. For a start that is polished anyway.
+///
+/// `ends` holds `grid.distance` at the start and at the end of the path where the caller
+/// knows them (else minus infinity): with the field's Lipschitz bound they show how long
+/// after the start and before the end the path must stay above `level`, and the cells it
+/// crosses in those times are not examined. The same bound from the value where the path
+/// leaves each examined cell ends the walk once the rest of the path cannot reach `level`.
+/// None of this changes the answer: only cells that cannot hold a root are left out, and
+/// the cells that are examined are cut exactly as before.
 pub(crate) fn time_of_impact_within(
     grid: &SdfGrid,
     start: &Point,
@@ -39,7 +48,12 @@ pub(crate) fn time_of_impact_within(
     max_time: Real,
     level: Real,
     tolerance: Real,
+    ends: [Real; 2],
 ) -> Option<Real> {
+    let mut clear = Clearance::new(grid, start, velocity, max_time, level, ends);
+    if clear.done() {
+        return None;
+    }
     let spec = grid.spec();
     let inv_h = 1.0 / spec.cell_size();
     let o = spec.origin();
@@ -82,10 +96,12 @@ pub(crate) fn time_of_impact_within(
     }
     for w in 0..n - 1 {
         let (ta, tb) = (cuts[w], cuts[w + 1]);
-        if tb > ta
-            && let Some(t) = march(grid, &line, ta, tb, level, tolerance)
-        {
-            return Some(t);
+        if tb > ta && tb > clear.until {
+            match march(grid, &line, ta, tb, level, tolerance, &mut clear) {
+                Walk::Hit(t) => return Some(t),
+                Walk::Clear => return None,
+                Walk::Open => {}
+            }
         }
     }
     // A zero-length step: only the start point matters.
@@ -99,6 +115,91 @@ pub(crate) fn time_of_impact_within(
 /// the path to be taken as never leaving it along that axis; far above rounding.
 const INSIDE: Real = 1e-6;
 
+/// Margin on the field values that the clearance bound trusts, in cell sizes: far above
+/// the rounding of a cell's cubic, far below any distance that matters (a relative margin
+/// on the coordinates is added to it).
+const CLEARANCE_SLACK: Real = 1e-9;
+
+/// Times before and after which the path is known to stay above the level: from a value
+/// `phi` at time `t`, the path cannot be at the level within `(phi - level) / (L |v|)` of
+/// `t`, `L` the field's Lipschitz bound (inflated and the value lowered by a margin, so
+/// that rounding never makes the bound claim too much).
+struct Clearance {
+    /// Above the level from the start until this time, seconds (minus infinity while
+    /// nothing is known).
+    until: Real,
+    /// Above the level from this time to the end of the path, seconds.
+    from: Real,
+    /// `1 / (L |v|)`, or 0 when the path does not move.
+    inv_rate: Real,
+    /// The margin on values, metres.
+    slack: Real,
+    /// The level, metres.
+    level: Real,
+}
+
+impl Clearance {
+    fn new(
+        grid: &SdfGrid,
+        start: &Point,
+        velocity: &Vector,
+        max_time: Real,
+        level: Real,
+        ends: [Real; 2],
+    ) -> Self {
+        let speed = velocity.norm();
+        let rate = grid.lipschitz() * (1.0 + 1e-9) * speed;
+        // Rounding of positions (and of values, which are no larger) grows with the
+        // coordinates; the margin covers it on grids far from the origin too.
+        let reach = start.coords.amax() + speed * max_time;
+        let mut c = Self {
+            until: Real::NEG_INFINITY,
+            from: max_time,
+            inv_rate: if rate > 0.0 && rate.is_finite() {
+                1.0 / rate
+            } else {
+                0.0
+            },
+            slack: CLEARANCE_SLACK * grid.cell_size() + 1e-13 * reach,
+            level,
+        };
+        c.above(0.0, ends[0]);
+        let gap = ends[1] - level - c.slack;
+        if gap > 0.0 && c.inv_rate > 0.0 {
+            c.from = max_time - gap * c.inv_rate;
+        }
+        c
+    }
+
+    /// Whether the whole path is known to be above the level.
+    #[inline]
+    fn done(&self) -> bool {
+        self.until >= self.from
+    }
+
+    /// Takes in that the field is at least `phi` at time `t`.
+    #[inline]
+    fn above(&mut self, t: Real, phi: Real) {
+        let gap = phi - self.level - self.slack;
+        if gap > 0.0 {
+            let u = t + gap * self.inv_rate;
+            if u > self.until {
+                self.until = u;
+            }
+        }
+    }
+}
+
+/// How a walk over one span ended.
+enum Walk {
+    /// A root at this time.
+    Hit(Real),
+    /// No root up to the end of the whole path.
+    Clear,
+    /// No root in this span.
+    Open,
+}
+
 /// The path in grid index coordinates: `u(t) = a + b t`, nodes at `0..=top`.
 struct Line {
     a: [Real; 3],
@@ -107,8 +208,19 @@ struct Line {
 }
 
 /// Walks the cells the path crosses over `[ta, tb]`, a span on which each coordinate
-/// either moves or stays clamped to a face of the node box.
-fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real, tolerance: Real) -> Option<Real> {
+/// either moves or stays clamped to a face of the node box. Cells the path leaves before
+/// `clear.until` are stepped over unread; each cell read raises that bound from the value
+/// where the path leaves it, and the walk stops once the path is known to be above the
+/// level from there to its end.
+fn march(
+    grid: &SdfGrid,
+    line: &Line,
+    ta: Real,
+    tb: Real,
+    level: Real,
+    tolerance: Real,
+    clear: &mut Clearance,
+) -> Walk {
     let dims = grid.spec().dims();
     let values = grid.values();
     let strides = [1, dims[0], dims[0] * dims[1]];
@@ -136,6 +248,9 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real, tolerance
     }
     let mut t0 = ta;
     loop {
+        if t0 >= clear.from {
+            return Walk::Clear;
+        }
         let mut k = 0;
         for ax in 1..3 {
             if next[ax] < next[k] {
@@ -143,12 +258,13 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real, tolerance
             }
         }
         let t1 = if next[k] < tb { next[k] } else { tb };
-        if t1 > t0 {
+        if t1 > t0 && t1 > clear.until {
             let base =
                 cell[0] as usize * strides[0] + cell[1] as usize * strides[1] + cell[2] as usize * strides[2];
             let v = corners(values, base, strides);
             // The interpolant is a convex combination of the corners: no root if all are above.
-            if min8(&v) <= level {
+            let low = min8(&v);
+            if low <= level {
                 let local = |ax: usize| {
                     let c = cell[ax] as Real;
                     let (x0, x1) = (a[ax] + b[ax] * t0 - c, a[ax] + b[ax] * t1 - c);
@@ -157,12 +273,20 @@ fn march(grid: &SdfGrid, line: &Line, ta: Real, tb: Real, level: Real, tolerance
                 let mut cubic = Cubic::trilinear(&v, local(0), local(1), local(2));
                 cubic.0[0] -= level;
                 if let Some(s) = cubic.first_nonpositive_within(tolerance) {
-                    return Some(t0 + s * (t1 - t0));
+                    return Walk::Hit(t0 + s * (t1 - t0));
                 }
+                // The cubic at the cell's far end is the field where the path leaves it.
+                let [c0, c1, c2, c3] = cubic.0;
+                clear.above(t1, c0 + c1 + c2 + c3 + level);
+            } else {
+                clear.above(t1, low);
+            }
+            if clear.done() {
+                return Walk::Clear;
             }
         }
         if next[k] >= tb {
-            return None;
+            return Walk::Open;
         }
         // Step into the neighbour along axis k. Rounding may put the last crossing just
         // before tb; then the cell stays and the walk finishes in it, leaving no gap.
@@ -274,6 +398,41 @@ mod tests {
                 assert!(grid.distance(&(p + v * g)) >= level - 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn known_end_distances_change_nothing() {
+        // The distances at the ends only let the walk leave cells out: the answer is
+        // bitwise the one of the walk that reads every cell, roots or none.
+        let grid = sphere();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..20_000 {
+            let p = Point::new(
+                rng.random_range(-1.2..1.2),
+                rng.random_range(-1.2..1.2),
+                rng.random_range(-1.2..1.2),
+            );
+            let v = Vector::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ) * rng.random_range(0.01..2.0);
+            let level = rng.random_range(0.0..0.1);
+            let tmax = rng.random_range(0.0..1.0);
+            let ends = [grid.distance(&p), grid.distance(&(p + v * tmax))];
+            for tolerance in [0.0, 1e-4] {
+                let unknown = [Real::NEG_INFINITY; 2];
+                let all = time_of_impact_within(&grid, &p, &v, tmax, level, tolerance, unknown);
+                let known = time_of_impact_within(&grid, &p, &v, tmax, level, tolerance, ends);
+                assert_eq!(all.map(Real::to_bits), known.map(Real::to_bits), "{p:?} {v:?}");
+                match all {
+                    Some(_) => hits += 1,
+                    None => misses += 1,
+                }
+            }
+        }
+        assert!(hits > 2_000 && misses > 2_000, "{hits} {misses}");
     }
 
     #[rstest]
