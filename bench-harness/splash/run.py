@@ -33,7 +33,7 @@ def parse_args(argv):
     p.add_argument("--particles-per-side", type=int, default=34, metavar="N",
                    help="fluid block of N^3 particles (default 34 = 39,304)")
     p.add_argument("--block", type=int, nargs=3, default=None, metavar=("NX", "NY", "NZ"),
-                   help="fluid block of NX x NY x NZ particles instead of N^3 (e.g. 74 66 40 = 195,360)")
+                   help="fluid block of NX x NY x NZ particles instead of N^3 (e.g. 80 64 38 = 194,560)")
     p.add_argument("--radius", type=float, default=0.02, help="particle radius r in m (default 0.02)")
     p.add_argument("--dt", type=float, default=None,
                    help="fixed time step in s (default 5e-4 for WCSPH; DFSPH defaults to adaptive)")
