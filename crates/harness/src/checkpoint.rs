@@ -28,6 +28,8 @@ struct Header<S> {
     solver: String,
     #[serde(default)]
     pending_steps: Vec<(Real, u32)>,
+    #[serde(default)]
+    hold: Option<sph_core::Hold>,
     run: S,
 }
 
@@ -44,6 +46,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
         emitters: snapshot.emitters.clone(),
         solver: snapshot.solver.clone(),
         pending_steps: snapshot.pending_steps.clone(),
+        hold: snapshot.hold,
         run,
     };
     let json = serde_json::to_vec(&header).map_err(|e| HarnessError::Invalid {
@@ -157,6 +160,7 @@ pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)
         solver: header.solver,
         solver_state,
         pending_steps: header.pending_steps,
+        hold: header.hold,
     };
     Ok((snapshot, header.run))
 }
@@ -215,6 +219,11 @@ mod tests {
             solver: "dfsph".into(),
             solver_state: vec![vec![1.0, 2.0], vec![]],
             pending_steps: vec![(0.0025, 1)],
+            hold: Some(sph_core::Hold {
+                dt: 0.0025,
+                halvings: 1,
+                until: 0.26,
+            }),
         }
     }
 

@@ -57,7 +57,8 @@ pub use kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, Viscosity, la
 pub use math::{Bounds, Point, Real, Vector};
 pub use neighbour::NeighbourGrid;
 pub use sim::{
-    Limits, MAX_STEP_HALVINGS, Simulation, SimulationConfig, Snapshot, StepReport, StepTimings, TimeStep,
+    Hold, Limits, MAX_STEP_HALVINGS, Simulation, SimulationConfig, Snapshot, StepReport, StepTimings,
+    TimeStep,
 };
 pub use solver::{
     Dfsph, DfsphParams, Muller2003, Muller2003Params, PressureSolver, SOLVER_NAMES, Solver, SolverContext,

@@ -54,7 +54,8 @@ pub struct Limits {
     /// converge, a speed beyond the bound or a non-finite value after the solve or the
     /// collision pass) is taken again from its start as two steps of half its length,
     /// each of which may be halved again, down to `dt / 2^max_step_halvings`; a failure
-    /// beyond that stops the run with the step's error. So is a step whose result is
+    /// beyond that stops the run with the step's error. The steps after a halving keep
+    /// the shorter length for two full steps' time, then the full step is tried again. So is a step whose result is
     /// compressed beyond [`halve_above`](Self::halve_above) on average, which costs a
     /// second neighbour search and density pass per step while halvings are allowed.
     /// A compression beyond
@@ -216,10 +217,25 @@ pub struct Simulation {
     pending: Vec<(Real, u32)>,
     /// The length of the step last begun, seconds.
     last_dt: Real,
+    /// The shorter steps that follow a halving.
+    hold: Option<Hold>,
     /// Whether the particles are sorted and the neighbour lists, wall terms and densities
     /// are those of the current positions (the halving check at the end of a step
     /// computed them), so the next step need not compute them again.
     measured: bool,
+}
+
+/// After a step is halved, the steps that follow keep its halves' length until the
+/// simulated time passes `until` (two full steps after the failed one began); then the
+/// full step is tried again.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Hold {
+    /// The step length held, seconds.
+    pub dt: Real,
+    /// Its halvings of the full step.
+    pub halvings: u32,
+    /// Simulated time until which it holds, seconds.
+    pub until: Real,
 }
 
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
@@ -252,6 +268,9 @@ pub struct Snapshot {
     /// next last (see [`Limits::max_step_halvings`]).
     #[serde(default)]
     pub pending_steps: Vec<(Real, u32)>,
+    /// The shorter steps that follow a halving, while they hold.
+    #[serde(default)]
+    pub hold: Option<Hold>,
 }
 
 impl Simulation {
@@ -343,6 +362,7 @@ impl Simulation {
             motion_start: None,
             pending: Vec::new(),
             last_dt: 0.0,
+            hold: None,
             measured: false,
         })
     }
@@ -412,6 +432,7 @@ impl Simulation {
             solver: self.solver.name().to_string(),
             solver_state: self.solver.state(),
             pending_steps: self.pending.clone(),
+            hold: self.hold,
         }
     }
 
@@ -445,6 +466,11 @@ impl Simulation {
                 "must be finite and non-negative",
             ));
         }
+        if let Some(h) = snapshot.hold
+            && !(h.dt.is_finite() && h.dt > 0.0 && h.until.is_finite())
+        {
+            return Err(bad("snapshot hold", h.dt, "must be a finite, positive step"));
+        }
         if let Some((dt, _)) = snapshot
             .pending_steps
             .iter()
@@ -476,6 +502,7 @@ impl Simulation {
         self.steps = snapshot.steps;
         self.prepared = snapshot.prepared;
         self.pending = snapshot.pending_steps;
+        self.hold = snapshot.hold;
         self.measured = false;
         if let Some(m) = &mut self.motion_start {
             m.clear();
@@ -578,7 +605,7 @@ impl Simulation {
     /// With [`Limits::max_step_halvings`] above 0 a step that fails within itself is taken
     /// again as two halves (the report is the first half's; the second is the next call's).
     pub fn step(&mut self) -> Result<StepReport> {
-        let planned = self.pending.pop();
+        let planned = self.pending.pop().or_else(|| self.held_step());
         let halvings = planned.map_or(0, |(_, k)| k);
         if self.config.limits.max_step_halvings == 0 {
             return self.step_once(planned.map(|(dt, _)| dt), halvings);
@@ -590,9 +617,29 @@ impl Simulation {
                 self.restore(saved)?;
                 self.pending.push((0.5 * dt, halvings + 1));
                 self.pending.push((0.5 * dt, halvings + 1));
+                // The steps after it keep the shorter length for two full steps' time: a
+                // failure seldom comes alone (an impact lasts several steps), and each
+                // failed full step is work thrown away.
+                let full = dt * Real::from(1u32 << halvings);
+                self.hold = Some(Hold {
+                    dt: 0.5 * dt,
+                    halvings: halvings + 1,
+                    until: self.time + 2.0 * full,
+                });
                 self.step()
             }
             other => other,
+        }
+    }
+
+    /// The next step while a halving holds (see [`Hold`]), and `None` once it has expired.
+    fn held_step(&mut self) -> Option<(Real, u32)> {
+        let h = self.hold?;
+        if self.time < h.until * (1.0 - 1e-12) {
+            Some((h.dt, h.halvings))
+        } else {
+            self.hold = None;
+            None
         }
     }
 
