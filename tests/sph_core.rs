@@ -704,10 +704,17 @@ fn a_snapshot_between_halves_continues_bitwise() {
     for _ in 0..20 {
         sim.step().unwrap();
     }
-    assert!(snapshot.hold.is_some(), "a halving holds the shorter step for a while");
+    assert!(
+        snapshot.hold.is_some(),
+        "a halving holds the shorter step for a while"
+    );
     let mut again = scene.build().unwrap();
     again.restore(snapshot.clone()).unwrap();
-    assert_eq!(again.snapshot(), snapshot, "restore then snapshot is the identity");
+    assert_eq!(
+        again.snapshot(),
+        snapshot,
+        "restore then snapshot is the identity"
+    );
     for _ in 0..20 {
         again.step().unwrap();
     }
