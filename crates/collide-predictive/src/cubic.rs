@@ -14,31 +14,29 @@ pub(crate) struct Linear(pub Real, pub Real);
 impl Cubic {
     /// The trilinear interpolant of the 8 corner values `v` (x fastest, as stored in the
     /// grid) along `x(s), y(s), z(s)` in cell-local coordinates.
+    ///
+    /// Nested like the interpolation itself: the four edges along x are linear in `s`,
+    /// their blends along y quadratic, the blend of those along z cubic; 48 operations.
     #[inline]
     pub(crate) fn trilinear(v: &[Real; 8], x: Linear, y: Linear, z: Linear) -> Self {
-        let k0 = v[0];
-        let kx = v[1] - v[0];
-        let ky = v[2] - v[0];
-        let kz = v[4] - v[0];
-        let kxy = v[3] - v[2] - v[1] + v[0];
-        let kxz = v[5] - v[4] - v[1] + v[0];
-        let kyz = v[6] - v[4] - v[2] + v[0];
-        let kxyz = v[7] - v[6] - v[5] - v[3] + v[4] + v[2] + v[1] - v[0];
-        let mul = |p: Linear, q: Linear| [p.0 * q.0, p.0 * q.1 + p.1 * q.0, p.1 * q.1];
-        let xy = mul(x, y);
-        let xz = mul(x, z);
-        let yz = mul(y, z);
-        let xyz = [
-            xy[0] * z.0,
-            xy[0] * z.1 + xy[1] * z.0,
-            xy[1] * z.1 + xy[2] * z.0,
-            xy[2] * z.1,
-        ];
+        // An edge along x from `a` to `b`, as a linear polynomial in `s`.
+        let edge = |a: Real, b: Real| {
+            let d = b - a;
+            [a + d * x.0, d * x.1]
+        };
+        // The blend of two of them along y, quadratic in `s`.
+        let face = |e0: [Real; 2], e1: [Real; 2]| {
+            let d = [e1[0] - e0[0], e1[1] - e0[1]];
+            [e0[0] + d[0] * y.0, e0[1] + (d[0] * y.1 + d[1] * y.0), d[1] * y.1]
+        };
+        let g0 = face(edge(v[0], v[1]), edge(v[2], v[3]));
+        let g1 = face(edge(v[4], v[5]), edge(v[6], v[7]));
+        let d = [g1[0] - g0[0], g1[1] - g0[1], g1[2] - g0[2]];
         Cubic([
-            k0 + kx * x.0 + ky * y.0 + kz * z.0 + kxy * xy[0] + kxz * xz[0] + kyz * yz[0] + kxyz * xyz[0],
-            kx * x.1 + ky * y.1 + kz * z.1 + kxy * xy[1] + kxz * xz[1] + kyz * yz[1] + kxyz * xyz[1],
-            kxy * xy[2] + kxz * xz[2] + kyz * yz[2] + kxyz * xyz[2],
-            kxyz * xyz[3],
+            g0[0] + d[0] * z.0,
+            g0[1] + (d[0] * z.1 + d[1] * z.0),
+            g0[2] + (d[1] * z.1 + d[2] * z.0),
+            d[2] * z.1,
         ])
     }
 
@@ -128,7 +126,7 @@ impl Cubic {
 
     /// `c[1] + 2 c[2] s + 3 c[3] s^2`, the derivative.
     #[inline]
-    fn slope(&self, s: Real) -> Real {
+    pub(crate) fn slope(&self, s: Real) -> Real {
         let c = &self.0;
         (3.0 * c[3] * s + 2.0 * c[2]) * s + c[1]
     }

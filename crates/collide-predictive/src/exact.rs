@@ -6,13 +6,24 @@ use collide_core::{BodyKind, ParticleOutcome, StepContext, contact_response, uni
 use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
+use crate::curved::corrected_contact;
 use crate::normal::{tricubic, tricubic_jet};
-use crate::toi::time_of_impact_within;
+use crate::toi::{first_hit, time_of_impact_within};
 
 /// How far the trilinear root is narrowed before the polish (see
 /// [`time_of_impact_within`]): far below the polish's own first step, which it therefore
 /// leaves as it is.
 const COARSE_ROOT: Real = 1e-4;
+
+/// How far the trilinear root is narrowed before [`corrected_contact`] moves it, which
+/// it does by Newton steps that converge quadratically from there.
+const CELL_ROOT: Real = 1e-2;
+
+/// Longest path left after a contact, in cell sizes, for which a solid's contact is taken
+/// from the contact cell's corrected field ([`corrected_contact`]) rather than polished
+/// with the tricubic stencil: its second-order normal turns into an end error of about
+/// twice its angle error times this path, under 1e-3 h on a surface of radius 24 h.
+const CELL_CONTACT_REACH: Real = 4.0;
 
 /// One particle. `phi0 = phi(p_n)`.
 pub(crate) fn resolve(
@@ -45,7 +56,15 @@ pub(crate) fn resolve(
         // On a solid the contact is polished onto the tricubic level set, a few thousandths
         // of a cell from the trilinear one, so the trilinear root need not be narrowed to
         // rounding first; it is narrowed to rounding where the polish fails.
-        let coarse = if smooth { COARSE_ROOT } else { 0.0 };
+        let speed = v.norm();
+        let h = ctx.cell_size;
+        // A contact that will be taken from its cell's corrected field needs only a start
+        // for that field's Newton steps.
+        let coarse = match (smooth, remaining * speed <= CELL_CONTACT_REACH * h) {
+            (false, _) => 0.0,
+            (true, true) => CELL_ROOT,
+            (true, false) => COARSE_ROOT,
+        };
         let end = if out.contacts > 0 || out.projected {
             let e = grid.distance(&(p + v * remaining));
             phi_end = Some(e);
@@ -53,10 +72,11 @@ pub(crate) fn resolve(
         } else {
             Real::NEG_INFINITY
         };
-        let Some(tc) = time_of_impact_within(grid, &p, &v, remaining, level, coarse, [phi, end]) else {
+        let Some(hit) = first_hit(grid, &p, &v, remaining, level, coarse, [phi, end]) else {
             p += v * remaining;
             break;
         };
+        let tc = hit.time;
         phi_end = None;
         if out.contacts >= opts.max_bounces {
             // Stay at the last contact point rather than resolve further.
@@ -66,7 +86,17 @@ pub(crate) fn resolve(
         // On a solid, move the contact onto the tricubic level set: the trilinear one lies
         // inside a convex surface (outside a concave one) by up to h^2/(4 r).
         let polished = if smooth {
-            polish(grid, &p, &v, tc, remaining, level, ctx.cell_size)
+            let near = if (remaining - tc) * speed <= CELL_CONTACT_REACH * h {
+                hit.cell.and_then(|c| {
+                    let reach = 0.5 * h / (speed * (c.t1 - c.t0));
+                    let (s, g) = corrected_contact(grid, &c, reach)?;
+                    let t = c.t0 + s * (c.t1 - c.t0);
+                    (0.0..=remaining).contains(&t).then_some((t, g))
+                })
+            } else {
+                None
+            };
+            near.or_else(|| polish(grid, &p, &v, tc, remaining, level, h))
         } else {
             None
         };

@@ -24,14 +24,21 @@
 //! grazing contacts, and unlike sampling it cannot step over a root: a shell one cell
 //! thick is caught when the step spans hundreds of cells.
 //!
-//! On a solid, the trilinear contact is then polished onto the level set of the tricubic
-//! Lagrange interpolant by second-order steps (value, gradient and Hessian from one
-//! stencil; one step is usually enough), and the normal is that interpolant's gradient
-//! (third order, against second for central differences; on shells, whose unsigned field
-//! has a kink, the central-difference gradient). At a contact the velocity is reflected
+//! On a solid the trilinear contact, which lies up to `h^2/(4 r)` off a surface of radius
+//! `r`, is then moved onto a smoother field. Where at most 4 cells of path are left after
+//! it, that is the contact cell's trilinear field corrected by the cell's second
+//! differences (exact for quadratics; still a cubic along the path, so a few Newton steps
+//! from the trilinear root; 24 more node reads), whose gradient (second order) is the
+//! normal: a normal error turns into an end error that grows with the path still to go,
+//! and over 4 cells it stays far below the contact's. Where more is left, the contact is
+//! polished onto the level set of the tricubic Lagrange interpolant by second-order steps
+//! (value, gradient and Hessian from one 64-node stencil; one step is usually enough), and
+//! the normal is that interpolant's gradient (third order). On shells, whose unsigned field
+//! has a kink, the contact is the trilinear one and the normal the central-difference
+//! gradient. At a contact the velocity is reflected
 //! about that normal (see [`contact_response`](collide_core::contact_response)); the
 //! particle is placed `contact_margin * h` along the normal from the contact (default
-//! `1e-9 h`; where a polished contact on a concave surface lies just below the trilinear
+//! `1e-9 h`; where a moved contact on a concave surface lies just below the trilinear
 //! level, it first runs on along its reflected path until it is above), so it ends at
 //! `phi >= thickness` of the trilinear field, and the rest of the step is resolved from
 //! there with the new velocity and the remaining time, up to
@@ -85,6 +92,7 @@
 //! up to 100 cells.
 
 mod cubic;
+mod curved;
 mod exact;
 mod normal;
 mod paper;

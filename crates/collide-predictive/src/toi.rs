@@ -50,6 +50,50 @@ pub(crate) fn time_of_impact_within(
     tolerance: Real,
     ends: [Real; 2],
 ) -> Option<Real> {
+    first_hit(grid, start, velocity, max_time, level, tolerance, ends).map(|h| h.time)
+}
+
+/// A root found by the walk.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Hit {
+    /// Seconds from the path's start (see [`time_of_impact_within`]).
+    pub time: Real,
+    /// The cell it lies in; `None` for a path of zero length.
+    pub cell: Option<HitCell>,
+}
+
+/// The cell of a root, as the walk saw it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HitCell {
+    /// Linear index of the cell's lowest node.
+    pub base: usize,
+    /// The cell's lowest node per axis.
+    pub node: [usize; 3],
+    /// The 8 corner values, x fastest, metres.
+    pub corners: [Real; 8],
+    /// Cell-local coordinates of the path over its span in the cell, per axis, in the
+    /// span's parameter `s` in [0, 1].
+    pub local: [Linear; 3],
+    /// The span, seconds: `s = 0` at `t0`, `s = 1` at `t1`.
+    pub t0: Real,
+    /// See `t0`.
+    pub t1: Real,
+    /// The root's parameter in the span.
+    pub s: Real,
+    /// The trilinear field minus the level along the span, in `s`.
+    pub cubic: Cubic,
+}
+
+/// [`time_of_impact_within`], also returning the cell of the root.
+pub(crate) fn first_hit(
+    grid: &SdfGrid,
+    start: &Point,
+    velocity: &Vector,
+    max_time: Real,
+    level: Real,
+    tolerance: Real,
+    ends: [Real; 2],
+) -> Option<Hit> {
     let mut clear = Clearance::new(grid, start, velocity, max_time, level, ends);
     if clear.done() {
         return None;
@@ -71,6 +115,18 @@ pub(crate) fn time_of_impact_within(
             (dims[2] as i64 - 1) as Real,
         ],
     };
+    // A path whose ends both lie strictly inside the node box stays inside it (the box is
+    // convex): one span, walked without clamping.
+    let inside = (0..3).all(|ax| {
+        let (a, end, top) = (line.a[ax], line.a[ax] + line.b[ax] * max_time, line.top[ax]);
+        a > INSIDE && a < top - INSIDE && end > INSIDE && end < top - INSIDE
+    });
+    if inside {
+        return match march::<true>(grid, &line, 0.0, max_time, level, tolerance, &mut clear) {
+            Walk::Hit(h) => Some(h),
+            Walk::Clear | Walk::Open => None,
+        };
+    }
     // Times at which the path enters or leaves the node box along some axis: between two
     // of them each coordinate is either moving or clamped. An axis whose start and end
     // both lie inside the box has none, which settles most paths without a division.
@@ -97,7 +153,7 @@ pub(crate) fn time_of_impact_within(
     for w in 0..n - 1 {
         let (ta, tb) = (cuts[w], cuts[w + 1]);
         if tb > ta && tb > clear.until {
-            match march(grid, &line, ta, tb, level, tolerance, &mut clear) {
+            match march::<false>(grid, &line, ta, tb, level, tolerance, &mut clear) {
                 Walk::Hit(t) => return Some(t),
                 Walk::Clear => return None,
                 Walk::Open => {}
@@ -106,7 +162,10 @@ pub(crate) fn time_of_impact_within(
     }
     // A zero-length step: only the start point matters.
     if max_time <= 0.0 && grid.distance(start) <= level {
-        return Some(0.0);
+        return Some(Hit {
+            time: 0.0,
+            cell: None,
+        });
     }
     None
 }
@@ -191,9 +250,11 @@ impl Clearance {
 }
 
 /// How a walk over one span ended.
+// Returned once per walk, in registers or on the stack; boxing the hit would allocate.
+#[allow(clippy::large_enum_variant)]
 enum Walk {
-    /// A root at this time.
-    Hit(Real),
+    /// A root.
+    Hit(Hit),
     /// No root up to the end of the whole path.
     Clear,
     /// No root in this span.
@@ -212,7 +273,7 @@ struct Line {
 /// `clear.until` are stepped over unread; each cell read raises that bound from the value
 /// where the path leaves it, and the walk stops once the path is known to be above the
 /// level from there to its end.
-fn march(
+fn march<const INSIDE: bool>(
     grid: &SdfGrid,
     line: &Line,
     ta: Real,
@@ -230,22 +291,35 @@ fn march(
     let mut b = line.b;
     let mut inv_b = [0.0; 3];
     let mut cell = [0i64; 3];
+    // The cell's lowest node as a float, and `1 - a` or `-a`: the time the path leaves
+    // the cell along an axis is then `(node + face) * inv_b`.
+    let mut node = [0.0; 3];
+    let mut face = [0.0; 3];
     let mut next = [Real::INFINITY; 3];
     for ax in 0..3 {
-        let um = a[ax] + b[ax] * tm;
-        let top = line.top[ax];
-        let u0 = if b[ax] == 0.0 || um < 0.0 || um > top {
-            (a[ax], b[ax]) = (um.clamp(0.0, top), 0.0);
-            a[ax]
+        if INSIDE {
+            // The caller checked that the path stays strictly inside the node box.
+            cell[ax] = a[ax] as i64;
         } else {
-            (a[ax] + b[ax] * ta).clamp(0.0, top)
-        };
-        cell[ax] = (u0 as i64).min(dims[ax] as i64 - 2);
+            let um = a[ax] + b[ax] * tm;
+            let top = line.top[ax];
+            let u0 = if b[ax] == 0.0 || um < 0.0 || um > top {
+                (a[ax], b[ax]) = (um.clamp(0.0, top), 0.0);
+                a[ax]
+            } else {
+                (a[ax] + b[ax] * ta).clamp(0.0, top)
+            };
+            cell[ax] = (u0 as i64).min(dims[ax] as i64 - 2);
+        }
+        node[ax] = cell[ax] as Real;
         if b[ax] != 0.0 {
             inv_b[ax] = 1.0 / b[ax];
-            next[ax] = crossing(a[ax], b[ax], inv_b[ax], cell[ax]);
+            face[ax] = if b[ax] > 0.0 { 1.0 - a[ax] } else { -a[ax] };
+            next[ax] = (node[ax] + face[ax]) * inv_b[ax];
         }
     }
+    let mut base =
+        cell[0] as usize * strides[0] + cell[1] as usize * strides[1] + cell[2] as usize * strides[2];
     let mut t0 = ta;
     loop {
         if t0 >= clear.from {
@@ -259,21 +333,29 @@ fn march(
         }
         let t1 = if next[k] < tb { next[k] } else { tb };
         if t1 > t0 && t1 > clear.until {
-            let base =
-                cell[0] as usize * strides[0] + cell[1] as usize * strides[1] + cell[2] as usize * strides[2];
             let v = corners(values, base, strides);
             // The interpolant is a convex combination of the corners: no root if all are above.
             let low = min8(&v);
             if low <= level {
-                let local = |ax: usize| {
-                    let c = cell[ax] as Real;
-                    let (x0, x1) = (a[ax] + b[ax] * t0 - c, a[ax] + b[ax] * t1 - c);
-                    Linear(x0, x1 - x0)
-                };
-                let mut cubic = Cubic::trilinear(&v, local(0), local(1), local(2));
+                let span = t1 - t0;
+                let local: [Linear; 3] =
+                    std::array::from_fn(|ax| Linear(a[ax] + b[ax] * t0 - node[ax], b[ax] * span));
+                let mut cubic = Cubic::trilinear(&v, local[0], local[1], local[2]);
                 cubic.0[0] -= level;
                 if let Some(s) = cubic.first_nonpositive_within(tolerance) {
-                    return Walk::Hit(t0 + s * (t1 - t0));
+                    return Walk::Hit(Hit {
+                        time: t0 + s * span,
+                        cell: Some(HitCell {
+                            base,
+                            node: cell.map(|c| c as usize),
+                            corners: v,
+                            local,
+                            t0,
+                            t1,
+                            s,
+                            cubic,
+                        }),
+                    });
                 }
                 // The cubic at the cell's far end is the field where the path leaves it.
                 let [c0, c1, c2, c3] = cubic.0;
@@ -289,14 +371,19 @@ fn march(
             return Walk::Open;
         }
         // Step into the neighbour along axis k. Rounding may put the last crossing just
-        // before tb; then the cell stays and the walk finishes in it, leaving no gap.
+        // before tb; then the cell stays and the walk finishes in it, leaving no gap. A path
+        // strictly inside the node box never reaches its faces, so it always steps.
         let up = b[k] > 0.0;
-        if up && cell[k] + 2 < dims[k] as i64 {
+        if up && (INSIDE || cell[k] + 2 < dims[k] as i64) {
             cell[k] += 1;
-            next[k] = crossing(a[k], b[k], inv_b[k], cell[k]);
-        } else if !up && cell[k] > 0 {
+            node[k] += 1.0;
+            base += strides[k];
+            next[k] = (node[k] + face[k]) * inv_b[k];
+        } else if !up && (INSIDE || cell[k] > 0) {
             cell[k] -= 1;
-            next[k] = crossing(a[k], b[k], inv_b[k], cell[k]);
+            node[k] -= 1.0;
+            base -= strides[k];
+            next[k] = (node[k] + face[k]) * inv_b[k];
         } else {
             next[k] = Real::INFINITY;
         }
@@ -306,15 +393,8 @@ fn march(
     }
 }
 
-/// When the coordinate `a + b t` (moving, `b != 0`, `inv_b = 1 / b`) leaves cell `i`.
-#[inline]
-fn crossing(a: Real, b: Real, inv_b: Real, i: i64) -> Real {
-    let face = if b > 0.0 { i + 1 } else { i };
-    (face as Real - a) * inv_b
-}
-
 /// The 8 corners of the cell at `base`, x fastest; one bounds check for all.
-#[inline]
+#[inline(always)]
 fn corners(v: &[Real], base: usize, s: [usize; 3]) -> [Real; 8] {
     let (sx, sy, sz) = (s[0], s[1], s[2]);
     let v = &v[base..base + sz + sy + sx + 1];
@@ -331,7 +411,7 @@ fn corners(v: &[Real], base: usize, s: [usize; 3]) -> [Real; 8] {
 }
 
 /// The smallest of 8 values (grid values are finite, so plain comparisons do).
-#[inline]
+#[inline(always)]
 fn min8(v: &[Real; 8]) -> Real {
     let m = |x: Real, y: Real| if x < y { x } else { y };
     m(m(m(v[0], v[1]), m(v[2], v[3])), m(m(v[4], v[5]), m(v[6], v[7])))

@@ -1,0 +1,207 @@
+//! A contact on a curved solid from its cell alone: the trilinear field of the contact
+//! cell corrected by the cell's second differences, which reproduces every quadratic.
+//!
+//! Trilinear interpolation misses `t (1 - t) f_aa h^2 / 2` along each axis `a` (`t` the
+//! cell-local coordinate), and nothing of the mixed terms, which it reproduces. Taking
+//! `f_aa h^2` as the mean second difference of the cell's four edges along `a` gives a
+//! field exact for quadratics (so third order in `h`) that along a straight path is still
+//! a cubic: its root is the trilinear cubic's root moved by a few Newton steps, and its
+//! gradient (second order) is the contact normal. This costs 24 node reads where the
+//! tricubic stencil costs 64 and a second-order pass over them, and is meant for contacts
+//! whose remaining path is short, where a normal error `d` moves the end by only about
+//! `2 d` times that path.
+
+use collide_core::math::{Real, Vector};
+use sdf_grid::SdfGrid;
+
+use crate::cubic::Cubic;
+use crate::toi::HitCell;
+
+/// The contact in `cell` on the corrected field's level set: the span parameter there
+/// (see [`HitCell`]) and the corrected field's gradient (world frame). `None` where the
+/// second differences need nodes beyond the grid, the path does not enter the corrected
+/// field near the trilinear root, or the Newton steps do not settle within `reach` of
+/// the span parameter (a kink, where the correction means nothing).
+pub(crate) fn corrected_contact(grid: &SdfGrid, cell: &HitCell, reach: Real) -> Option<(Real, Vector)> {
+    let dims = grid.spec().dims();
+    for a in 0..3 {
+        if cell.node[a] == 0 || cell.node[a] + 3 > dims[a] {
+            return None;
+        }
+    }
+    let (sx, sy, sz) = (1, dims[0], dims[0] * dims[1]);
+    let values = grid.values();
+    // Every node read below lies in this window, which is checked once.
+    let lo = cell.base - sz;
+    let w = &values[lo..cell.base + 2 * sz + sy + sx + 1];
+    let at = |offset: usize| w[offset + sz];
+    let v = &cell.corners;
+    // Per axis, the sum over the cell's four edges along it of
+    // `f(-1) - f(0) - f(1) + f(2)`, twice the mean of the second differences at its ends.
+    let edge = |s: usize, off: usize, c0: Real, c1: Real| w[sz + off - s] - c0 - c1 + at(off + 2 * s);
+    let dxx = edge(sx, 0, v[0], v[1])
+        + edge(sx, sy, v[2], v[3])
+        + edge(sx, sz, v[4], v[5])
+        + edge(sx, sz + sy, v[6], v[7]);
+    let dyy = edge(sy, 0, v[0], v[2])
+        + edge(sy, sx, v[1], v[3])
+        + edge(sy, sz, v[4], v[6])
+        + edge(sy, sz + sx, v[5], v[7]);
+    let dzz = edge(sz, 0, v[0], v[4])
+        + edge(sz, sx, v[1], v[5])
+        + edge(sz, sy, v[2], v[6])
+        + edge(sz, sy + sx, v[3], v[7]);
+    // Half the mean second difference per axis: the correction is `-k t (1 - t)`.
+    let k = [dxx * 0.0625, dyy * 0.0625, dzz * 0.0625];
+    let mut c = cell.cubic.0;
+    for a in 0..3 {
+        let (x0, dx) = (cell.local[a].0, cell.local[a].1);
+        c[0] -= k[a] * (x0 * (1.0 - x0));
+        c[1] -= k[a] * (dx * (1.0 - 2.0 * x0));
+        c[2] += k[a] * (dx * dx);
+    }
+    let cubic = Cubic(c);
+    let mut s = cell.s;
+    let mut settled = false;
+    for _ in 0..4 {
+        let (f, slope) = (cubic.eval(s), cubic.slope(s));
+        if slope.is_nan() || slope >= 0.0 {
+            return None;
+        }
+        let ds = -f / slope;
+        s += ds;
+        let moved = (s - cell.s).abs();
+        if moved.is_nan() || moved > reach {
+            return None;
+        }
+        // Quadratic convergence: after a step this short the error is of order its
+        // square, far below the corrected field's own (and none on a linear field, where
+        // the cubic is linear and one step is exact).
+        if ds.abs() <= 1e-5 {
+            settled = true;
+            break;
+        }
+    }
+    if !settled {
+        return None;
+    }
+    let t: [Real; 3] = std::array::from_fn(|a| cell.local[a].0 + cell.local[a].1 * s);
+    let l = |a: Real, b: Real, u: Real| a + u * (b - a);
+    let [tx, ty, tz] = t;
+    let gx = l(
+        l(v[1] - v[0], v[3] - v[2], ty),
+        l(v[5] - v[4], v[7] - v[6], ty),
+        tz,
+    );
+    let gy = l(
+        l(v[2] - v[0], v[3] - v[1], tx),
+        l(v[6] - v[4], v[7] - v[5], tx),
+        tz,
+    );
+    let gz = l(
+        l(v[4] - v[0], v[5] - v[1], tx),
+        l(v[6] - v[2], v[7] - v[3], tx),
+        ty,
+    );
+    let g = Vector::new(
+        gx - k[0] * (1.0 - 2.0 * tx),
+        gy - k[1] * (1.0 - 2.0 * ty),
+        gz - k[2] * (1.0 - 2.0 * tz),
+    );
+    Some((s, g * (1.0 / grid.cell_size())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::toi::first_hit;
+    use collide_core::math::Point;
+    use rand::{Rng, SeedableRng};
+    use sdf_grid::{FieldKind, GridSpec, Shape, generate::sample_shape};
+
+    fn random_vector(rng: &mut impl Rng, r: Real) -> Vector {
+        Vector::new(
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+        )
+    }
+
+    #[test]
+    fn quadratic_fields_are_exact() {
+        let h = 0.05;
+        let spec = GridSpec::new(Point::new(-0.5, -0.5, -0.5), h, [21, 21, 21]).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let mut checked = 0;
+        for _ in 0..200 {
+            // f(p) = c + g.p + p.A p / 2 with a symmetric A of moderate curvature.
+            let g = Vector::new(0.2, 1.0, -0.3).normalize();
+            let m = random_vector(&mut rng, 0.8);
+            let n = random_vector(&mut rng, 0.8);
+            let f = move |p: &Point| {
+                let q = p.coords;
+                0.01 + g.dot(&q) + 0.5 * (m.dot(&q) * n.dot(&q) + 0.3 * q.norm_squared())
+            };
+            let grad = move |p: &Point| {
+                let q = p.coords;
+                g + (m * n.dot(&q) + n * m.dot(&q)) * 0.5 + q * 0.3
+            };
+            let [nx, ny, nz] = spec.dims();
+            let mut values = Vec::with_capacity(nx * ny * nz);
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        values.push(f(&spec.node_position(i, j, k)));
+                    }
+                }
+            }
+            let grid = SdfGrid::from_values(spec, FieldKind::Signed, values).unwrap();
+            let start = Point::from(random_vector(&mut rng, 0.05)) + Vector::y() * 0.15;
+            let v = -Vector::y() + random_vector(&mut rng, 0.4);
+            let Some(hit) = first_hit(&grid, &start, &v, 0.4, 0.0, 1e-2, [Real::NEG_INFINITY; 2]) else {
+                continue;
+            };
+            let cell = hit.cell.unwrap();
+            let Some((s, n_c)) = corrected_contact(&grid, &cell, 10.0) else {
+                continue;
+            };
+            let t = cell.t0 + s * (cell.t1 - cell.t0);
+            let c = start + v * t;
+            assert!(f(&c).abs() < 1e-12, "{}", f(&c));
+            assert!((n_c - grad(&c)).norm() < 1e-10, "{n_c:?} vs {:?}", grad(&c));
+            checked += 1;
+        }
+        assert!(checked > 150, "{checked}");
+    }
+
+    #[test]
+    fn sphere_contacts_and_normals() {
+        let h = 0.02;
+        let center = Point::new(0.003, -0.002, 0.001);
+        let radius = 24.0 * h;
+        let sphere = Shape::Sphere { center, radius };
+        let grid = sample_shape(
+            &sphere,
+            GridSpec::new(Point::new(-0.64, -0.64, -0.64), h, [65, 65, 65]).unwrap(),
+        )
+        .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let (mut worst_point, mut worst_angle): (Real, Real) = (0.0, 0.0);
+        for _ in 0..2000 {
+            let dir = random_vector(&mut rng, 1.0).normalize();
+            let start = center + dir * (radius + 1.5 * h);
+            let v = (-dir + random_vector(&mut rng, 0.5)).normalize() * (3.0 * h);
+            let hit = first_hit(&grid, &start, &v, 1.0, 0.0, 1e-2, [Real::NEG_INFINITY; 2]).unwrap();
+            let cell = hit.cell.unwrap();
+            let (s, g) = corrected_contact(&grid, &cell, 10.0).unwrap();
+            let c = start + v * (cell.t0 + s * (cell.t1 - cell.t0));
+            worst_point = worst_point.max(sphere.distance(&c).abs() / h);
+            worst_angle = worst_angle.max(g.normalize().angle(&(c - center).normalize()));
+        }
+        // Against up to h^2 / (4 r) = 0.01 h and 0.04 rad for the trilinear field.
+        assert!(
+            worst_point < 1e-3 && worst_angle < 2e-3,
+            "{worst_point} h, {worst_angle} rad"
+        );
+    }
+}
