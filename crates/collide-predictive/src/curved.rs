@@ -20,9 +20,16 @@ use crate::toi::HitCell;
 /// The contact in `cell` on the corrected field's level set: the span parameter there
 /// (see [`HitCell`]) and the corrected field's gradient (world frame). `None` where the
 /// second differences need nodes beyond the grid, the path does not enter the corrected
-/// field near the trilinear root, or the Newton steps do not settle within `reach` of
-/// the span parameter (a kink, where the correction means nothing).
-pub(crate) fn corrected_contact(grid: &SdfGrid, cell: &HitCell, reach: Real) -> Option<(Real, Vector)> {
+/// field near the trilinear root, or the Newton steps do not settle within `reach` metres
+/// of it along the path (a kink, where the correction means nothing). `span` is the
+/// length of the cell's span in metres, `inv_h` is `1 / h`.
+pub(crate) fn corrected_contact(
+    grid: &SdfGrid,
+    cell: &HitCell,
+    reach: Real,
+    span: Real,
+    inv_h: Real,
+) -> Option<(Real, Vector)> {
     let dims = grid.spec().dims();
     for a in 0..3 {
         if cell.node[a] == 0 || cell.node[a] + 3 > dims[a] {
@@ -70,7 +77,7 @@ pub(crate) fn corrected_contact(grid: &SdfGrid, cell: &HitCell, reach: Real) -> 
         }
         let ds = -f / slope;
         s += ds;
-        let moved = (s - cell.s).abs();
+        let moved = (s - cell.s).abs() * span;
         if moved.is_nan() || moved > reach {
             return None;
         }
@@ -108,7 +115,7 @@ pub(crate) fn corrected_contact(grid: &SdfGrid, cell: &HitCell, reach: Real) -> 
         gy - k[1] * (1.0 - 2.0 * ty),
         gz - k[2] * (1.0 - 2.0 * tz),
     );
-    Some((s, g * (1.0 / grid.cell_size())))
+    Some((s, g * inv_h))
 }
 
 #[cfg(test)]
@@ -158,11 +165,20 @@ mod tests {
             let grid = SdfGrid::from_values(spec, FieldKind::Signed, values).unwrap();
             let start = Point::from(random_vector(&mut rng, 0.05)) + Vector::y() * 0.15;
             let v = -Vector::y() + random_vector(&mut rng, 0.4);
-            let Some(hit) = first_hit(&grid, &start, &v, 0.4, 0.0, 1e-2, [Real::NEG_INFINITY; 2]) else {
+            let Some(hit) = first_hit(
+                &grid,
+                &start,
+                &v,
+                v.norm(),
+                0.4,
+                0.0,
+                1e-2,
+                [Real::NEG_INFINITY; 2],
+            ) else {
                 continue;
             };
             let cell = hit.cell.unwrap();
-            let Some((s, n_c)) = corrected_contact(&grid, &cell, 10.0) else {
+            let Some((s, n_c)) = corrected_contact(&grid, &cell, 1.0, 1.0, 1.0 / grid.cell_size()) else {
                 continue;
             };
             let t = cell.t0 + s * (cell.t1 - cell.t0);
@@ -191,9 +207,19 @@ mod tests {
             let dir = random_vector(&mut rng, 1.0).normalize();
             let start = center + dir * (radius + 1.5 * h);
             let v = (-dir + random_vector(&mut rng, 0.5)).normalize() * (3.0 * h);
-            let hit = first_hit(&grid, &start, &v, 1.0, 0.0, 1e-2, [Real::NEG_INFINITY; 2]).unwrap();
+            let hit = first_hit(
+                &grid,
+                &start,
+                &v,
+                v.norm(),
+                1.0,
+                0.0,
+                1e-2,
+                [Real::NEG_INFINITY; 2],
+            )
+            .unwrap();
             let cell = hit.cell.unwrap();
-            let (s, g) = corrected_contact(&grid, &cell, 10.0).unwrap();
+            let (s, g) = corrected_contact(&grid, &cell, 1.0, 1.0, 1.0 / grid.cell_size()).unwrap();
             let c = start + v * (cell.t0 + s * (cell.t1 - cell.t0));
             worst_point = worst_point.max(sphere.distance(&c).abs() / h);
             worst_angle = worst_angle.max(g.normalize().angle(&(c - center).normalize()));

@@ -8,7 +8,7 @@ use sdf_grid::SdfGrid;
 use crate::PredictiveOptions;
 use crate::curved::corrected_contact;
 use crate::normal::{tricubic, tricubic_jet};
-use crate::toi::{first_hit, time_of_impact_within};
+use crate::toi::{HitCell, first_hit, time_of_impact_within};
 
 /// How far the trilinear root is narrowed before the polish (see
 /// [`time_of_impact_within`]): far below the polish's own first step, which it therefore
@@ -37,6 +37,8 @@ pub(crate) fn resolve(
     let level = ctx.thickness;
     let margin = opts.contact_margin * ctx.cell_size;
     let smooth = ctx.body.kind() == BodyKind::Solid;
+    let h = ctx.cell_size;
+    let inv_h = 1.0 / h;
     let mut out = ParticleOutcome::default();
     let mut p = *position;
     let mut v = *velocity;
@@ -53,13 +55,11 @@ pub(crate) fn resolve(
     // end is sampled before the walk, which both shortens the walk and gives the residual.
     let mut phi_end = None;
     loop {
-        // On a solid the contact is polished onto the tricubic level set, a few thousandths
-        // of a cell from the trilinear one, so the trilinear root need not be narrowed to
-        // rounding first; it is narrowed to rounding where the polish fails.
+        // On a solid the contact is moved onto a smoother field, a few thousandths of a cell
+        // from the trilinear one, so the trilinear root need not be narrowed to rounding
+        // first (a contact taken from its cell's corrected field needs only a start for its
+        // Newton steps); it is narrowed to rounding where that move fails.
         let speed = v.norm();
-        let h = ctx.cell_size;
-        // A contact that will be taken from its cell's corrected field needs only a start
-        // for that field's Newton steps.
         let coarse = match (smooth, remaining * speed <= CELL_CONTACT_REACH * h) {
             (false, _) => 0.0,
             (true, true) => CELL_ROOT,
@@ -72,7 +72,7 @@ pub(crate) fn resolve(
         } else {
             Real::NEG_INFINITY
         };
-        let Some(hit) = first_hit(grid, &p, &v, remaining, level, coarse, [phi, end]) else {
+        let Some(hit) = first_hit(grid, &p, &v, speed, remaining, level, coarse, [phi, end]) else {
             p += v * remaining;
             break;
         };
@@ -88,8 +88,7 @@ pub(crate) fn resolve(
         let polished = if smooth {
             let near = if (remaining - tc) * speed <= CELL_CONTACT_REACH * h {
                 hit.cell.and_then(|c| {
-                    let reach = 0.5 * h / (speed * (c.t1 - c.t0));
-                    let (s, g) = corrected_contact(grid, &c, reach)?;
+                    let (s, g) = corrected_contact(grid, &c, 0.5 * h, speed * (c.t1 - c.t0), inv_h)?;
                     let t = c.t0 + s * (c.t1 - c.t0);
                     (0.0..=remaining).contains(&t).then_some((t, g))
                 })
@@ -103,7 +102,7 @@ pub(crate) fn resolve(
         let tc = match polished {
             Some((s, _)) => s,
             None if coarse > 0.0 => {
-                time_of_impact_within(grid, &p, &v, remaining, level, 0.0, [phi, end]).unwrap_or(tc)
+                time_of_impact_within(grid, &p, &v, speed, remaining, level, 0.0, [phi, end]).unwrap_or(tc)
             }
             None => tc,
         };
@@ -111,7 +110,8 @@ pub(crate) fn resolve(
         let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
         v = contact_response(&v, &n, ctx.restitution, ctx.friction);
         remaining = (remaining - tc).max(0.0);
-        (p, remaining, phi) = place_outside(grid, contact, &n, &v, remaining, level, margin);
+        let cell = hit.cell.as_ref();
+        (p, remaining, phi) = place_outside(grid, cell, inv_h, contact, &n, &v, remaining, level, margin);
         out.contacts += 1;
     }
     *position = p;
@@ -147,7 +147,7 @@ pub(crate) fn contact_normal(
     } else {
         None
     };
-    let first = unit_or_none(&cubic.unwrap_or_else(|| grid.gradient_central(c)));
+    let first = unit(&cubic.unwrap_or_else(|| grid.gradient_central(c)));
     if let Some(n) = first
         && n.dot(v) < 0.0
     {
@@ -164,6 +164,14 @@ pub(crate) fn contact_normal(
         .unwrap_or_else(|| unit_or_none(&-v).unwrap_or_else(Vector::z))
 }
 
+/// `g / |g|` with one division, `None` where that is not a direction (as
+/// [`unit_or_none`]).
+#[inline]
+fn unit(g: &Vector) -> Option<Vector> {
+    let n = g.norm();
+    (n > 1e-12 && n.is_finite()).then(|| g * (1.0 / n))
+}
+
 /// Where the particle goes after a contact: the contact point moved `margin` metres along
 /// the normal, if that is at `phi >= level`. Otherwise (a polished contact on a concave
 /// surface lies just below the trilinear level set) the particle first runs on along its
@@ -173,6 +181,8 @@ pub(crate) fn contact_normal(
 /// where it was not sampled).
 fn place_outside(
     grid: &SdfGrid,
+    cell: Option<&HitCell>,
+    inv_h: Real,
     contact: Point,
     n: &Vector,
     v: &Vector,
@@ -181,7 +191,9 @@ fn place_outside(
     margin: Real,
 ) -> (Point, Real, Real) {
     let q = contact + n * margin;
-    let phi = grid.distance(&q);
+    let phi = cell
+        .and_then(|c| distance_in_cell(grid, c, inv_h, &q))
+        .unwrap_or_else(|| grid.distance(&q));
     if phi >= level {
         return (q, remaining, phi);
     }
@@ -205,6 +217,29 @@ fn place_outside(
         q += n * (level - phi + margin);
     }
     (q, remaining, Real::NEG_INFINITY)
+}
+
+/// `grid.distance(q)` read from the corners of `cell` where `q` lies in it (bitwise the same
+/// value: the same local coordinates, cell and blends), saving the lookup; `None` where it
+/// does not. `inv_h` is `1 / h`, computed as the grid computes it.
+#[inline]
+fn distance_in_cell(grid: &SdfGrid, cell: &HitCell, inv_h: Real, q: &Point) -> Option<Real> {
+    let o = grid.spec().origin();
+    let mut t = [0.0; 3];
+    for a in 0..3 {
+        // Exact subtraction (the two are within a factor of two), so `t < 1` puts `q`'s
+        // coordinate below the next node and the grid's lookup in this same cell.
+        t[a] = (q[a] - o[a]) * inv_h - cell.node[a] as Real;
+        if !(0.0..1.0).contains(&t[a]) {
+            return None;
+        }
+    }
+    let v = &cell.corners;
+    let l = |a: Real, b: Real, t: Real| a + t * (b - a);
+    let [tx, ty, tz] = t;
+    let (c00, c10) = (l(v[0], v[1], tx), l(v[2], v[3], tx));
+    let (c01, c11) = (l(v[4], v[5], tx), l(v[6], v[7], tx));
+    Some(l(l(c00, c10, ty), l(c01, c11, ty), tz))
 }
 
 /// Moves a particle that starts below `level` out along the gradient, iterating because

@@ -26,7 +26,16 @@ pub fn time_of_impact(
     level: Real,
 ) -> Option<Real> {
     let unknown = Real::NEG_INFINITY;
-    time_of_impact_within(grid, start, velocity, max_time, level, 0.0, [unknown; 2])
+    time_of_impact_within(
+        grid,
+        start,
+        velocity,
+        velocity.norm(),
+        max_time,
+        level,
+        0.0,
+        [unknown; 2],
+    )
 }
 
 /// [`time_of_impact`] with the root in its cell narrowed only to `tolerance` (in units of
@@ -45,12 +54,13 @@ pub(crate) fn time_of_impact_within(
     grid: &SdfGrid,
     start: &Point,
     velocity: &Vector,
+    speed: Real,
     max_time: Real,
     level: Real,
     tolerance: Real,
     ends: [Real; 2],
 ) -> Option<Real> {
-    first_hit(grid, start, velocity, max_time, level, tolerance, ends).map(|h| h.time)
+    first_hit(grid, start, velocity, speed, max_time, level, tolerance, ends).map(|h| h.time)
 }
 
 /// A root found by the walk.
@@ -89,12 +99,13 @@ pub(crate) fn first_hit(
     grid: &SdfGrid,
     start: &Point,
     velocity: &Vector,
+    speed: Real,
     max_time: Real,
     level: Real,
     tolerance: Real,
     ends: [Real; 2],
 ) -> Option<Hit> {
-    let mut clear = Clearance::new(grid, start, velocity, max_time, level, ends);
+    let mut clear = Clearance::new(grid, start, speed, max_time, level, ends);
     if clear.done() {
         return None;
     }
@@ -198,15 +209,7 @@ struct Clearance {
 }
 
 impl Clearance {
-    fn new(
-        grid: &SdfGrid,
-        start: &Point,
-        velocity: &Vector,
-        max_time: Real,
-        level: Real,
-        ends: [Real; 2],
-    ) -> Self {
-        let speed = velocity.norm();
+    fn new(grid: &SdfGrid, start: &Point, speed: Real, max_time: Real, level: Real, ends: [Real; 2]) -> Self {
         let rate = grid.lipschitz() * (1.0 + 1e-9) * speed;
         // Rounding of positions (and of values, which are no larger) grows with the
         // coordinates; the margin covers it on grids far from the origin too.
@@ -503,8 +506,8 @@ mod tests {
             let ends = [grid.distance(&p), grid.distance(&(p + v * tmax))];
             for tolerance in [0.0, 1e-4] {
                 let unknown = [Real::NEG_INFINITY; 2];
-                let all = time_of_impact_within(&grid, &p, &v, tmax, level, tolerance, unknown);
-                let known = time_of_impact_within(&grid, &p, &v, tmax, level, tolerance, ends);
+                let all = time_of_impact_within(&grid, &p, &v, v.norm(), tmax, level, tolerance, unknown);
+                let known = time_of_impact_within(&grid, &p, &v, v.norm(), tmax, level, tolerance, ends);
                 assert_eq!(all.map(Real::to_bits), known.map(Real::to_bits), "{p:?} {v:?}");
                 match all {
                     Some(_) => hits += 1,
