@@ -54,12 +54,12 @@ pub(crate) fn resolve(
     // The field at the end of the free path, where it was sampled: after a contact the
     // end is sampled before the walk, which both shortens the walk and gives the residual.
     let mut phi_end = None;
+    let mut speed = v.norm();
     loop {
         // On a solid the contact is moved onto a smoother field, a few thousandths of a cell
         // from the trilinear one, so the trilinear root need not be narrowed to rounding
         // first (a contact taken from its cell's corrected field needs only a start for its
         // Newton steps); it is narrowed to rounding where that move fails.
-        let speed = v.norm();
         let coarse = match (smooth, remaining * speed <= CELL_CONTACT_REACH * h) {
             (false, _) => 0.0,
             (true, true) => CELL_ROOT,
@@ -108,7 +108,14 @@ pub(crate) fn resolve(
         };
         let contact = p + v * tc;
         let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
-        v = contact_response(&v, &n, ctx.restitution, ctx.friction);
+        v = if ctx.friction == 0.0 {
+            frictionless_response(&v, &n, ctx.restitution)
+        } else {
+            contact_response(&v, &n, ctx.restitution, ctx.friction)
+        };
+        // Restitution at most 1 and friction never add speed (up to rounding): the bound
+        // serves the walk's clearance without a square root on the path to it.
+        speed *= 1.0 + 1e-12;
         remaining = (remaining - tc).max(0.0);
         let cell = hit.cell.as_ref();
         (p, remaining, phi) = place_outside(grid, cell, inv_h, contact, &n, &v, remaining, level, margin);
@@ -162,6 +169,17 @@ pub(crate) fn contact_normal(
     first
         .or(own)
         .unwrap_or_else(|| unit_or_none(&-v).unwrap_or_else(Vector::z))
+}
+
+/// [`contact_response`] without friction: the same value, without the square root and
+/// the division that only the friction term needs.
+#[inline]
+fn frictionless_response(v: &Vector, n: &Vector, restitution: Real) -> Vector {
+    let vn = v.dot(n);
+    if vn >= 0.0 {
+        return *v;
+    }
+    (v - n * vn) - n * (restitution * vn)
 }
 
 /// `g / |g|` with one division, `None` where that is not a direction (as
