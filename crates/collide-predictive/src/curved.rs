@@ -71,20 +71,22 @@ pub(crate) fn corrected_contact(
     let mut s = cell.s;
     let mut settled = false;
     for _ in 0..4 {
-        let (f, slope) = (cubic.eval(s), cubic.slope(s));
+        let c = &cubic.0;
+        let (f, slope, curvature) = (cubic.eval(s), cubic.slope(s), 2.0 * c[2] + 6.0 * c[3] * s);
         if slope.is_nan() || slope >= 0.0 {
             return None;
         }
-        let ds = -f / slope;
+        let inv = 1.0 / slope;
+        let ds = -f * inv;
         s += ds;
         let moved = (s - cell.s).abs() * span;
         if moved.is_nan() || moved > reach {
             return None;
         }
-        // Quadratic convergence: after a step this short the error is of order its
-        // square, far below the corrected field's own (and none on a linear field, where
-        // the cubic is linear and one step is exact).
-        if ds.abs() <= 1e-5 {
+        // Newton's error after a step is about `f'' ds^2 / (2 f')`: stop once that is
+        // below 1e-6 of the span, far below the corrected field's own error (on a linear
+        // field the cubic is linear and the first step is exact).
+        if (curvature * inv).abs() * (ds * ds) <= 2e-6 {
             settled = true;
             break;
         }
@@ -183,7 +185,10 @@ mod tests {
             };
             let t = cell.t0 + s * (cell.t1 - cell.t0);
             let c = start + v * t;
-            assert!(f(&c).abs() < 1e-12, "{}", f(&c));
+            // On the level set to the Newton steps' stop (1e-6 of the span), and with the
+            // field's own gradient there, to rounding.
+            let settled = 2e-6 * v.norm() * (cell.t1 - cell.t0) * grad(&c).norm();
+            assert!(f(&c).abs() < settled, "{} against {settled}", f(&c));
             assert!((n_c - grad(&c)).norm() < 1e-10, "{n_c:?} vs {:?}", grad(&c));
             checked += 1;
         }
