@@ -86,6 +86,13 @@ impl Cubic {
     #[inline(never)]
     fn first_root(&self, mut flo: Real, tolerance: Real) -> Option<Real> {
         let [_, c1, c2, c3] = self.0;
+        // A derivative whose Bernstein coefficients are all negative keeps the cubic falling
+        // on all of [0, 1]: one monotone piece, without the derivative's roots (most cells
+        // where a path enters a body).
+        if c1 < 0.0 && c1 + c2 < 0.0 && c1 + 2.0 * c2 + 3.0 * c3 < 0.0 {
+            let fhi = self.eval(1.0);
+            return (fhi <= 0.0).then(|| self.refine(0.0, 1.0, flo, fhi, tolerance));
+        }
         let mut lo = 0.0;
         let mut cuts = [1.0; 3];
         let mut n = 0;

@@ -84,9 +84,9 @@ pub(crate) fn corrected_contact(
             return None;
         }
         // Newton's error after a step is about `f'' ds^2 / (2 f')`: stop once that is
-        // below 1e-6 of the span, far below the corrected field's own error (on a linear
+        // below 1e-5 of the span, below the corrected field's own error (on a linear
         // field the cubic is linear and the first step is exact).
-        if (curvature * inv).abs() * (ds * ds) <= 2e-6 {
+        if (curvature * inv).abs() * (ds * ds) <= 2e-5 {
             settled = true;
             break;
         }
@@ -185,9 +185,9 @@ mod tests {
             };
             let t = cell.t0 + s * (cell.t1 - cell.t0);
             let c = start + v * t;
-            // On the level set to the Newton steps' stop (1e-6 of the span), and with the
+            // On the level set to the Newton steps' stop (1e-5 of the span), and with the
             // field's own gradient there, to rounding.
-            let settled = 2e-6 * v.norm() * (cell.t1 - cell.t0) * grad(&c).norm();
+            let settled = 2e-5 * v.norm() * (cell.t1 - cell.t0) * grad(&c).norm();
             assert!(f(&c).abs() < settled, "{} against {settled}", f(&c));
             assert!((n_c - grad(&c)).norm() < 1e-10, "{n_c:?} vs {:?}", grad(&c));
             checked += 1;
