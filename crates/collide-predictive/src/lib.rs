@@ -18,9 +18,10 @@
 //! The trilinear field along a straight segment inside one cell is a cubic polynomial of
 //! the path parameter, so the exact variant walks the cells the segment crosses (a 3D DDA,
 //! with the parts outside the grid following the clamped field) and takes the first root
-//! of each cubic, splitting it into monotone pieces at the roots of its derivative. Cells
-//! whose 8 corners all lie above the level cannot hold a root and are skipped after a
-//! minimum. Unlike conservative advancement this has no tolerance and no slow approach to
+//! of each cubic, splitting it into monotone pieces at the roots of its derivative. A cubic
+//! whose Bernstein coefficients all lie above the level cannot reach it (it lies in their
+//! convex hull), which settles most cells without solving; cells the field's Lipschitz
+//! bound proves clear, from values already known, are not read at all. Unlike conservative advancement this has no tolerance and no slow approach to
 //! grazing contacts, and unlike sampling it cannot step over a root: a shell one cell
 //! thick is caught when the step spans hundreds of cells.
 //!

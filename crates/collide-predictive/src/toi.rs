@@ -11,8 +11,8 @@ use crate::cubic::{Cubic, Linear};
 ///
 /// The path is walked cell by cell (including the parts outside the grid, where the field
 /// is the value at the clamped point); in each cell the trilinear field along the path is
-/// a cubic whose first root is found exactly, and cells whose 8 corners all lie above
-/// `level` are skipped without solving. So the answer never steps over a root, however
+/// a cubic whose first root is found exactly, and cells where its Bernstein coefficients
+/// all lie above `level` are settled without solving. So the answer never steps over a root, however
 /// long the step and however thin the level set. The returned time is the last one found
 /// where the field is still above `level` (up to rounding), so the point it gives is on
 /// the free side; it is 0 when the start itself is not above `level`.
@@ -337,35 +337,29 @@ fn march<const INSIDE: bool>(
         let t1 = if next[k] < tb { next[k] } else { tb };
         if t1 > t0 && t1 > clear.until {
             let v = corners(values, base, strides);
-            // The interpolant is a convex combination of the corners: no root if all are above.
-            let low = min8(&v);
-            if low <= level {
-                let span = t1 - t0;
-                let local: [Linear; 3] =
-                    std::array::from_fn(|ax| Linear(a[ax] + b[ax] * t0 - node[ax], b[ax] * span));
-                let mut cubic = Cubic::trilinear(&v, local[0], local[1], local[2]);
-                cubic.0[0] -= level;
-                if let Some(s) = cubic.first_nonpositive_within(tolerance) {
-                    return Walk::Hit(Hit {
-                        time: t0 + s * span,
-                        cell: Some(HitCell {
-                            base,
-                            node: cell.map(|c| c as usize),
-                            corners: v,
-                            local,
-                            t0,
-                            t1,
-                            s,
-                            cubic,
-                        }),
-                    });
-                }
-                // The cubic at the cell's far end is the field where the path leaves it.
-                let [c0, c1, c2, c3] = cubic.0;
-                clear.above(t1, c0 + c1 + c2 + c3 + level);
-            } else {
-                clear.above(t1, low);
+            let span = t1 - t0;
+            let local: [Linear; 3] =
+                std::array::from_fn(|ax| Linear(a[ax] + b[ax] * t0 - node[ax], b[ax] * span));
+            let mut cubic = Cubic::trilinear(&v, local[0], local[1], local[2]);
+            cubic.0[0] -= level;
+            if let Some(s) = cubic.first_nonpositive_within(tolerance) {
+                return Walk::Hit(Hit {
+                    time: t0 + s * span,
+                    cell: Some(HitCell {
+                        base,
+                        node: cell.map(|c| c as usize),
+                        corners: v,
+                        local,
+                        t0,
+                        t1,
+                        s,
+                        cubic,
+                    }),
+                });
             }
+            // The cubic at the cell's far end is the field where the path leaves it.
+            let [c0, c1, c2, c3] = cubic.0;
+            clear.above(t1, c0 + c1 + c2 + c3 + level);
             if clear.done() {
                 return Walk::Clear;
             }
@@ -411,13 +405,6 @@ fn corners(v: &[Real], base: usize, s: [usize; 3]) -> [Real; 8] {
         v[sz + sy],
         v[sz + sy + sx],
     ]
-}
-
-/// The smallest of 8 values (grid values are finite, so plain comparisons do).
-#[inline(always)]
-fn min8(v: &[Real; 8]) -> Real {
-    let m = |x: Real, y: Real| if x < y { x } else { y };
-    m(m(m(v[0], v[1]), m(v[2], v[3])), m(m(v[4], v[5]), m(v[6], v[7])))
 }
 
 #[cfg(test)]
