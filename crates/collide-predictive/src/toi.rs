@@ -48,8 +48,9 @@ pub fn time_of_impact(
 /// after the start and before the end the path must stay above `level`, and the cells it
 /// crosses in those times are not examined. The same bound from the value where the path
 /// leaves each examined cell ends the walk once the rest of the path cannot reach `level`.
-/// None of this changes the answer: only cells that cannot hold a root are left out, and
-/// the cells that are examined are cut exactly as before.
+/// Only cells that cannot hold a root are left out; a path inside the node box is walked
+/// from the time it is first not known to be clear, so its first cell is cut there, which
+/// moves the answer by rounding (or within `tolerance`) and no more.
 pub(crate) fn time_of_impact_within(
     grid: &SdfGrid,
     start: &Point,
@@ -273,7 +274,8 @@ struct Line {
 
 /// Walks the cells the path crosses over `[ta, tb]`, a span on which each coordinate
 /// either moves or stays clamped to a face of the node box. Cells the path leaves before
-/// `clear.until` are stepped over unread; each cell read raises that bound from the value
+/// `clear.until` are not read (inside the node box the walk starts at that time, without
+/// stepping through them); each cell read raises that bound from the value
 /// where the path leaves it, and the walk stops once the path is known to be above the
 /// level from there to its end.
 fn march<const INSIDE: bool>(
@@ -289,6 +291,11 @@ fn march<const INSIDE: bool>(
     let values = grid.values();
     let strides = [1, dims[0], dims[0] * dims[1]];
     let tm = 0.5 * (ta + tb);
+    let start = if INSIDE && clear.until > ta {
+        clear.until.min(tb)
+    } else {
+        ta
+    };
     // Per axis `u(t) = a + b t`, with `b = 0` where the coordinate is clamped to a face.
     let mut a = line.a;
     let mut b = line.b;
@@ -301,8 +308,9 @@ fn march<const INSIDE: bool>(
     let mut next = [Real::INFINITY; 3];
     for ax in 0..3 {
         if INSIDE {
-            // The caller checked that the path stays strictly inside the node box.
-            cell[ax] = a[ax] as i64;
+            // The caller checked that the path stays strictly inside the node box; the walk
+            // starts where the path is not yet known to be clear.
+            cell[ax] = (a[ax] + b[ax] * start) as i64;
         } else {
             let um = a[ax] + b[ax] * tm;
             let top = line.top[ax];
@@ -323,7 +331,7 @@ fn march<const INSIDE: bool>(
     }
     let mut base =
         cell[0] as usize * strides[0] + cell[1] as usize * strides[1] + cell[2] as usize * strides[2];
-    let mut t0 = ta;
+    let mut t0 = start;
     loop {
         if t0 >= clear.from {
             return Walk::Clear;
@@ -471,10 +479,13 @@ mod tests {
     }
 
     #[test]
-    fn known_end_distances_change_nothing() {
-        // The distances at the ends only let the walk leave cells out: the answer is
-        // bitwise the one of the walk that reads every cell, roots or none.
+    fn known_end_distances_change_only_rounding() {
+        // The distances at the ends only let the walk leave out cells that cannot hold a
+        // root, and start in the cell where the path is first not known to be clear: the
+        // answer is the one of the walk that reads every cell, up to the rounding of that
+        // cell's parameter (and the tolerance the root is narrowed to).
         let grid = sphere();
+        let h = grid.cell_size();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let (mut hits, mut misses) = (0, 0);
         for _ in 0..20_000 {
@@ -495,10 +506,19 @@ mod tests {
                 let unknown = [Real::NEG_INFINITY; 2];
                 let all = time_of_impact_within(&grid, &p, &v, v.norm(), tmax, level, tolerance, unknown);
                 let known = time_of_impact_within(&grid, &p, &v, v.norm(), tmax, level, tolerance, ends);
-                assert_eq!(all.map(Real::to_bits), known.map(Real::to_bits), "{p:?} {v:?}");
-                match all {
-                    Some(_) => hits += 1,
-                    None => misses += 1,
+                let gap = |t: Real| grid.distance(&(p + v * t)) - level;
+                match (all, known) {
+                    (Some(a), Some(b)) => {
+                        let apart = (a - b).abs() * v.norm();
+                        assert!(apart <= (4.0 * tolerance + 1e-9) * h, "{p:?} {v:?}: {a} vs {b}");
+                        // On the free side, unless the start itself is not (time 0).
+                        let free = |t: Real| t == 0.0 || gap(t) >= -1e-12;
+                        assert!(free(a) && free(b), "{p:?} {v:?}: {a} {b}");
+                        hits += 1;
+                    }
+                    (None, None) => misses += 1,
+                    // Only a path that touches the level to rounding may be seen by one.
+                    (Some(t), None) | (None, Some(t)) => assert!(gap(t).abs() < 1e-12, "{p:?} {v:?}: {t}"),
                 }
             }
         }
