@@ -80,11 +80,11 @@
 //!
 //! | step (cells) | outside median | outside p99 | container median | container p99 |
 //! |---|---|---|---|---|
-//! | 0.5 | 0.0000 | 0.0085 | 0.0039 | 0.0104 |
-//! | 2 | 0.0000 | 0.0001 | 0.0030 | 0.0104 |
-//! | 10 | 0.0001 | 0.0003 | 0.0037 | 0.0104 |
+//! | 0.5 | 0.0001 | 0.0085 | 0.0038 | 0.0103 |
+//! | 2 | 0.0002 | 0.0014 | 0.0031 | 0.0104 |
+//! | 10 | 0.0001 | 0.0020 | 0.0037 | 0.0104 |
 //! | 30 | 0.0003 | 0.0010 | 0.0040 | 0.0186 |
-//! | 100 | 0.0013 | 0.0033 | 0.0105 | 0.1417 |
+//! | 100 | 0.0013 | 0.0033 | 0.0105 | 0.1424 |
 //!
 //! Sphere of radius 24 h, thickness 0.5 h, 4000 paths per row from starts spread
 //! uniformly within reach of the surface with uniform directions. Flat surfaces (a floor,
