@@ -18,6 +18,11 @@ pub fn contact_response(velocity: &Vector, normal: &Vector, restitution: Real, f
         return *velocity;
     }
     let tangential = velocity - normal * vn;
+    if friction == 0.0 {
+        // The same value as below (`keep` is 1, or the tangent is zero), without the
+        // square root and the division that only friction needs.
+        return tangential - normal * (restitution * vn);
+    }
     let impulse = (1.0 + restitution) * -vn;
     let vt = tangential.norm();
     let keep = if vt > 0.0 {

@@ -108,11 +108,7 @@ pub(crate) fn resolve(
         };
         let contact = p + v * tc;
         let n = contact_normal(grid, smooth, &contact, &v, polished.map(|(_, g)| g));
-        v = if ctx.friction == 0.0 {
-            frictionless_response(&v, &n, ctx.restitution)
-        } else {
-            contact_response(&v, &n, ctx.restitution, ctx.friction)
-        };
+        v = contact_response(&v, &n, ctx.restitution, ctx.friction);
         // Restitution at most 1 and friction never add speed (up to rounding): the bound
         // serves the walk's clearance without a square root on the path to it.
         speed *= 1.0 + 1e-12;
@@ -169,17 +165,6 @@ pub(crate) fn contact_normal(
     first
         .or(own)
         .unwrap_or_else(|| unit_or_none(&-v).unwrap_or_else(Vector::z))
-}
-
-/// [`contact_response`] without friction: the same value, without the square root and
-/// the division that only the friction term needs.
-#[inline]
-fn frictionless_response(v: &Vector, n: &Vector, restitution: Real) -> Vector {
-    let vn = v.dot(n);
-    if vn >= 0.0 {
-        return *v;
-    }
-    (v - n * vn) - n * (restitution * vn)
 }
 
 /// `g / |g|` with one division, `None` where that is not a direction (as

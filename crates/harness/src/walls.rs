@@ -251,25 +251,23 @@ fn resolve_walls(
         } else {
             (start, *v)
         };
-        let changed = resolve_one(mode, ctx, cull, &mut q, &mut u, counts) > 0;
-        if changed || !touched {
-            // Untouched, `q` is the free end `start + v dt`, the same for every wall.
+        if resolve_one(mode, ctx, cull, &mut q, &mut u, counts) > 0 {
             *p = q;
-        }
-        if changed {
             *v = u;
+            touched = true;
+            quiet = 1;
+        } else {
+            if !touched {
+                // The free end `start + v dt`, the same for every wall.
+                *p = q;
+            }
+            quiet += 1;
         }
         if evaluations >= n {
             report.bounces += again.bounces;
             report.max_residual_penetration = report
                 .max_residual_penetration
                 .max(again.max_residual_penetration);
-        }
-        if changed {
-            touched = true;
-            quiet = 1;
-        } else {
-            quiet += 1;
         }
         evaluations += 1;
     }

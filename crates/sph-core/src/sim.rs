@@ -54,11 +54,11 @@ pub struct Limits {
     /// converge, a speed beyond the bound or a non-finite value after the solve or the
     /// collision pass) is taken again from its start as two steps of half its length,
     /// each of which may be halved again, down to `dt / 2^max_step_halvings`; a failure
-    /// beyond that stops the run with the step's error. The steps after a halving keep
-    /// the shorter length for two full steps' time, then the full step is tried again. So is a step whose result is
+    /// beyond that stops the run with the step's error. So is a step whose result is
     /// compressed beyond [`halve_above`](Self::halve_above) on average, which costs a
-    /// second neighbour search and density pass per step while halvings are allowed.
-    /// A compression beyond
+    /// second neighbour search and density pass per step while halvings are allowed. The
+    /// steps after a halving keep the shorter length for two full steps' time, then the
+    /// full step is tried again. A compression beyond
     /// [`max_density_error`](Self::max_density_error) at the start of a step stops the
     /// run at once: the state it was measured on is already the previous step's result.
     #[serde(default)]
@@ -215,8 +215,6 @@ pub struct Simulation {
     /// Steps still to take in place of a failed one: (length in seconds, halvings), the
     /// next on top.
     pending: Vec<(Real, u32)>,
-    /// The length of the step last begun, seconds.
-    last_dt: Real,
     /// The shorter steps that follow a halving.
     hold: Option<Hold>,
     /// Whether the particles are sorted and the neighbour lists, wall terms and densities
@@ -361,7 +359,6 @@ impl Simulation {
             same_tables,
             motion_start: None,
             pending: Vec::new(),
-            last_dt: 0.0,
             hold: None,
             measured: false,
         })
@@ -607,13 +604,22 @@ impl Simulation {
     pub fn step(&mut self) -> Result<StepReport> {
         let planned = self.pending.pop().or_else(|| self.held_step());
         let halvings = planned.map_or(0, |(_, k)| k);
+        let max_speed0 = max_speed(&self.fluid.velocities).0;
+        let dt = planned.map_or_else(
+            || {
+                // The speed the step may reach, so the CFL step accounts for this step's
+                // gravity.
+                let g_reach = self.config.gravity.norm();
+                self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0))
+            },
+            |(dt, _)| dt,
+        );
         if self.config.limits.max_step_halvings == 0 {
-            return self.step_once(planned.map(|(dt, _)| dt), halvings);
+            return self.step_once(dt, max_speed0, halvings);
         }
         let saved = self.snapshot();
-        match self.step_once(planned.map(|(dt, _)| dt), halvings) {
+        match self.step_once(dt, max_speed0, halvings) {
             Err(e) if halvings < self.config.limits.max_step_halvings && may_halve(&e) => {
-                let dt = self.last_dt;
                 self.restore(saved)?;
                 self.pending.push((0.5 * dt, halvings + 1));
                 self.pending.push((0.5 * dt, halvings + 1));
@@ -643,8 +649,8 @@ impl Simulation {
         }
     }
 
-    /// One step of `dt` seconds, or of the step policy's length when `None`.
-    fn step_once(&mut self, dt: Option<Real>, halvings: u32) -> Result<StepReport> {
+    /// One step of `dt` seconds; `max_speed0` is the largest speed at its start (m/s).
+    fn step_once(&mut self, dt: Real, max_speed0: Real, halvings: u32) -> Result<StepReport> {
         let mut report = StepReport {
             projected: if self.prepared { 0 } else { self.prepare()? },
             halvings,
@@ -652,11 +658,6 @@ impl Simulation {
         };
         let t0 = Instant::now();
         let spacing = self.config.fluid.spacing;
-        let max_speed0 = max_speed(&self.fluid.velocities).0;
-        let g_reach = self.config.gravity.norm();
-        // The speed the step may reach, so the CFL step accounts for this step's gravity.
-        let dt = dt.unwrap_or_else(|| self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0)));
-        self.last_dt = dt;
 
         self.emit(dt)?;
         report.emitted = self.scratch.len();
