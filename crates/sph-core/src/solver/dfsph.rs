@@ -118,7 +118,6 @@ pub struct Dfsph {
     warm_divergence: Vec<Real>,
     /// Accumulated unknowns of this step.
     total: Vec<Real>,
-    residual: Vec<Real>,
     /// Per-particle relaxation of the current solve.
     relax: Vec<Real>,
     scratch: Vec<Vector>,
@@ -148,7 +147,6 @@ impl Dfsph {
             warm_density: Vec::new(),
             warm_divergence: Vec::new(),
             total: Vec::new(),
-            residual: Vec::new(),
             relax: Vec::new(),
             scratch: Vec::new(),
             grads: Vec::new(),
@@ -187,12 +185,13 @@ impl Step<'_> {
     fn compression_rate(&self, i: usize, v: &[Vector]) -> Real {
         let vi = v[i];
         let grads = &self.grads[self.grid.pair_range(i)];
-        let mut s = 0.0;
+        // Summed per component: three independent additions a pair instead of one chain.
+        let mut s = Vector::zeros();
         for (&j, g) in self.grid.neighbours(i).iter().zip(grads) {
-            s += (vi - v[j as usize]).dot(g);
+            s += (vi - v[j as usize]).component_mul(g);
         }
         // The wall's gradient points into the wall, so moving towards it compresses.
-        self.m * s + self.rho0 * vi.dot(&self.wall(i))
+        self.m * s.sum() + self.rho0 * vi.dot(&self.wall(i))
     }
 
     /// `Σ_j m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i`.
@@ -207,27 +206,33 @@ impl Step<'_> {
         g * self.m + self.wall(i) * (self.rho0 * ki)
     }
 
-    /// Applies `v -= dt ∇k`.
-    fn apply(&self, v: &mut [Vector], k: &[Real], scratch: &mut Vec<Vector>) {
-        scratch.resize(v.len(), Vector::zeros());
-        scratch
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, g)| *g = self.pressure_gradient(i, k));
+    /// Applies `v -= dt ∇k`, and adds `k` to `total` if one is given: one pass, since the
+    /// gradient reads `k` alone.
+    fn apply(&self, v: &mut [Vector], k: &[Real], total: Option<&mut [Real]>) {
         let dt = self.dt;
-        v.par_iter_mut()
-            .zip(scratch.par_iter())
-            .with_min_len(1024)
-            .for_each(|(v, g)| *v -= g * dt);
+        match total {
+            Some(total) => v
+                .par_iter_mut()
+                .zip(total.par_iter_mut())
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, (v, t))| {
+                    *v -= self.pressure_gradient(i, k) * dt;
+                    // Clamped against rounding: `t - t` may come out a hair below zero.
+                    *t = (*t + k[i]).max(0.0);
+                }),
+            None => v
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, v)| *v -= self.pressure_gradient(i, k) * dt),
+        }
     }
 }
 
-/// Sums fixed chunks in order, so the result is the same for any thread count.
-fn ordered_sum(values: &[Real]) -> Real {
-    let parts: Vec<Real> = values.par_chunks(4096).map(|c| c.iter().sum()).collect();
-    parts.iter().sum()
-}
+/// Particles per chunk of the residual sum: fixed, so the sum is the same for any thread
+/// count.
+const SUM_CHUNK: usize = 256;
 
 impl Solver for Dfsph {
     fn name(&self) -> &'static str {
@@ -353,13 +358,7 @@ impl Dfsph {
         let n = v.len();
         let p = self.params;
         let dt = step.dt;
-        for a in [
-            &mut self.factor,
-            &mut self.k,
-            &mut self.total,
-            &mut self.residual,
-            &mut self.relax,
-        ] {
+        for a in [&mut self.factor, &mut self.k, &mut self.total, &mut self.relax] {
             a.resize(n, 0.0);
         }
         self.warm_density.resize(n, 0.0);
@@ -470,42 +469,48 @@ impl Dfsph {
         if p.pressure_solver == PressureSolver::ConjugateGradient {
             iterations = self.conjugate_gradient(step, v, which, tolerance, step_index)?;
         }
-        step.apply(v, &self.total, &mut self.scratch);
+        step.apply(v, &self.total, None);
 
         let mut residual;
         let mut sweeps = 0;
         loop {
-            // The residual per particle and this iteration's increments.
+            // The residual per particle and this iteration's increments, summed by chunk.
             let vv: &[Vector] = v;
             let factor = &self.factor;
             let total = &self.total;
             // Conjugate gradients may have counted iterations already.
             let first = sweeps == 0;
             sweeps += 1;
-            self.residual
-                .par_iter_mut()
-                .zip(self.k.par_iter_mut())
-                .zip(self.relax.par_iter_mut())
+            let sums: Vec<Real> = self
+                .k
+                .par_chunks_mut(SUM_CHUNK)
+                .zip(self.relax.par_chunks_mut(SUM_CHUNK))
                 .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, ((r, k), w))| {
-                    let f = factor[i];
-                    let e = match error_of(step, vv, which, i) {
-                        // Expansion is removed only as far as the pressure it came from.
-                        Some(e) if f > 0.0 => e.max(-total[i] * scale / f),
-                        _ => 0.0,
-                    };
-                    *r = e.abs();
-                    if first {
-                        *w = RELAXATION;
-                    } else if e * *k < 0.0 {
-                        // The increment flipped sign: this particle overshoots (particles
-                        // nearly on top of one another each correct the same error).
-                        *w *= 0.5;
+                .map(|(c, (ks, ws))| {
+                    let mut sum = 0.0;
+                    for (o, (k, w)) in ks.iter_mut().zip(ws.iter_mut()).enumerate() {
+                        let i = c * SUM_CHUNK + o;
+                        let f = factor[i];
+                        let e = match error_of(step, vv, which, i) {
+                            // Expansion is removed only as far as the pressure it came from.
+                            Some(e) if f > 0.0 => e.max(-total[i] * scale / f),
+                            _ => 0.0,
+                        };
+                        sum += e.abs();
+                        if first {
+                            *w = RELAXATION;
+                        } else if e * *k < 0.0 {
+                            // The increment flipped sign: this particle overshoots
+                            // (particles nearly on top of one another each correct the
+                            // same error).
+                            *w *= 0.5;
+                        }
+                        *k = *w * e / scale * f;
                     }
-                    *k = *w * e / scale * f;
-                });
-            let mean = ordered_sum(&self.residual) / n.max(1) as Real;
+                    sum
+                })
+                .collect();
+            let mean = sums.iter().sum::<Real>() / n.max(1) as Real;
             residual = match which {
                 Solve::Divergence => mean * dt / rho0,
                 Solve::Density => mean / rho0,
@@ -524,13 +529,7 @@ impl Dfsph {
                     residual,
                 });
             }
-            step.apply(v, &self.k, &mut self.scratch);
-            self.total
-                .par_iter_mut()
-                .zip(self.k.par_iter())
-                .with_min_len(1024)
-                // Clamped against rounding: `t - t` may come out a hair below zero.
-                .for_each(|(t, k)| *t = (*t + k).max(0.0));
+            step.apply(v, &self.k, Some(&mut self.total));
             iterations += 1;
         }
         let warm = match which {
