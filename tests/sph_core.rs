@@ -612,6 +612,15 @@ fn snapshots_that_do_not_fit_are_refused() {
     let mut s = good.clone();
     s.solver_state[0].push(0.0);
     assert!(fresh.restore(s).is_err());
+    let mut s = good.clone();
+    s.hold = Some(sph_core::Hold {
+        dt: 1e-3,
+        halvings: 1,
+        until: 1.0,
+        compression: Real::NAN,
+    });
+    let e = fresh.restore(s).unwrap_err().to_string();
+    assert!(e.contains("hold compression"), "{e}");
     let mut s = good;
     s.emitters.clear();
     assert!(fresh.restore(s).unwrap_err().to_string().contains("nozzles"));
@@ -670,9 +679,13 @@ fn failed_steps_are_halved_when_the_limits_allow() {
     let mut total = 0.0;
     let mut halved = 0;
     let mut deepest = 0;
+    let mut redone = 0;
     sim.run_until(0.5, |_, r| {
         total += r.dt;
         halved += usize::from(r.halvings > 0);
+        // A thrown-away attempt leaves its step to be taken in halves.
+        assert!(r.redone == 0 || r.halvings > 0, "{r:?}");
+        redone += r.redone;
         deepest = deepest.max(r.halvings);
         assert!(
             (r.dt - 2e-2 / Real::from(1u32 << r.halvings)).abs() < 1e-15,
@@ -682,9 +695,46 @@ fn failed_steps_are_halved_when_the_limits_allow() {
     })
     .unwrap();
     assert!(halved > 0 && deepest <= 4, "{halved} halved, deepest {deepest}");
+    assert!(redone > 0, "failed steps were counted as redone");
     assert!((total - sim.time()).abs() < 1e-12 && sim.time() >= 0.5 * (1.0 - 1e-12));
     let container = Bounds::new(Point::origin(), Point::new(0.64, 0.64, 0.32));
     assert!(sim.fluid().positions.iter().all(|p| container.contains(p)));
+}
+
+/// The step after one whose compression, grown once more as it grew, would pass
+/// `halve_above` is taken at half length without a failed step first; a halved length is
+/// held while the compression stays above half of `halve_above`.
+#[test]
+fn a_growing_compression_shortens_the_next_step_before_it_fails() {
+    let bound = 0.02;
+    let mut scene = small_dam(dfsph(), 2e-2);
+    scene.limits.max_step_halvings = 3;
+    scene.limits.halve_above = bound;
+    let mut sim = scene.build().unwrap();
+    // (report, the hold and pending halves after it)
+    let mut steps = Vec::new();
+    while sim.time() < 0.6 {
+        let r = sim.step().unwrap();
+        let s = sim.snapshot();
+        steps.push((r, s.hold, s.pending_steps.is_empty()));
+    }
+    let mut foreseen = 0;
+    for w in steps.windows(2) {
+        let ((r, hold, _), (next, _, _)) = (&w[0], &w[1]);
+        // The next step starts from this one's result.
+        let (before, after) = (r.density_error, next.density_error);
+        if r.halvings < 3 && after + (after - before).max(0.0) > bound {
+            foreseen += 1;
+            let h = hold.expect("a hold after a foreseen growth");
+            assert_eq!(h.dt.to_bits(), (0.5 * r.dt).to_bits(), "{r:?} {h:?}");
+            assert_eq!(h.halvings, r.halvings + 1);
+        }
+        let released = r.halvings > 0 && next.halvings == 0 && w[0].2;
+        if released {
+            assert!(after <= 0.5 * bound, "released from a hold at {after}");
+        }
+    }
+    assert!(foreseen > 0, "no growth foreseen in {} steps", steps.len());
 }
 
 /// A snapshot taken between the two halves of a failed step continues bitwise: the

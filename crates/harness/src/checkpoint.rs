@@ -223,6 +223,7 @@ mod tests {
                 dt: 0.0025,
                 halvings: 1,
                 until: 0.26,
+                compression: 0.07,
             }),
         }
     }

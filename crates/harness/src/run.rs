@@ -124,9 +124,11 @@ pub struct Summary {
     pub dt: Stat,
     /// Smallest step, seconds.
     pub dt_min: Real,
-    /// Steps taken at a fraction of their planned length because the full step failed
-    /// (the scene's `limits.max_step_halvings`).
+    /// Steps taken at a fraction of their planned length because a longer one failed or
+    /// was foreseen to (the scene's `limits.max_step_halvings`).
     pub halved_steps: u64,
+    /// Steps that failed and were taken again in halves: their work was thrown away.
+    pub redone_steps: u64,
     /// Pressure-solve iterations per step.
     pub solver_iterations: Stat,
     /// Collision counts summed over steps.
@@ -158,6 +160,8 @@ struct Totals {
     dt_min: Option<Real>,
     #[serde(default)]
     halved_steps: u64,
+    #[serde(default)]
+    redone_steps: u64,
     iterations_sum: u64,
     iterations_max: u64,
     boundary: BoundaryReport,
@@ -348,6 +352,7 @@ impl Runner<'_> {
             t.dt_max = t.dt_max.max(r.dt);
             t.dt_min = Some(t.dt_min.map_or(r.dt, |m| m.min(r.dt)));
             t.halved_steps += u64::from(r.halvings > 0);
+            t.redone_steps += u64::from(r.redone);
             let it = (r.solver.iterations + r.solver.divergence_iterations) as u64;
             t.iterations_sum += it;
             t.iterations_max = t.iterations_max.max(it);
@@ -459,6 +464,7 @@ impl Runner<'_> {
             },
             dt_min: t.dt_min.unwrap_or(0.0),
             halved_steps: t.halved_steps,
+            redone_steps: t.redone_steps,
             solver_iterations: Stat {
                 mean: per_step(t.iterations_sum as Real),
                 max: t.iterations_max as Real,

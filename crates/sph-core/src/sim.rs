@@ -55,10 +55,15 @@ pub struct Limits {
     /// collision pass) is taken again from its start as two steps of half its length,
     /// each of which may be halved again, down to `dt / 2^max_step_halvings`; a failure
     /// beyond that stops the run with the step's error. So is a step whose result is
-    /// compressed beyond [`halve_above`](Self::halve_above) on average, which costs a
-    /// second neighbour search and density pass per step while halvings are allowed. The
-    /// steps after a halving keep the shorter length for two full steps' time, then the
-    /// full step is tried again. A compression beyond
+    /// compressed beyond [`halve_above`](Self::halve_above) on average (measured at the
+    /// end of each step while halvings are allowed, with the neighbour search and
+    /// densities the next step then reuses, unless a nozzle adds particles). The
+    /// steps after a halving keep the shorter length for two full steps' time, and beyond
+    /// it while the compression they leave is above half of `halve_above`; then the full
+    /// step is tried again. A step is also shortened before it fails: when the
+    /// compression the last step left, grown once more by that step's growth, would
+    /// pass `halve_above`, the steps after it are held at half its length as after a
+    /// failure (a failed step costs a whole step's work). A compression beyond
     /// [`max_density_error`](Self::max_density_error) at the start of a step stops the
     /// run at once: the state it was measured on is already the previous step's result.
     #[serde(default)]
@@ -159,9 +164,12 @@ pub struct StepReport {
     pub time: Real,
     /// The step's length, seconds.
     pub dt: Real,
-    /// How many times this step's planned length was halved after failures (see
-    /// [`Limits::max_step_halvings`]); 0 for a step taken as planned.
+    /// How many times this step's planned length was halved after failures or a
+    /// foreseen failure (see [`Limits::max_step_halvings`]); 0 for a step taken as planned.
     pub halvings: u32,
+    /// Attempts at this step that failed and were thrown away before it was taken in
+    /// halves (see [`Limits::max_step_halvings`]): work spent on no step.
+    pub redone: u32,
     /// The step's CFL number: max speed * dt / spacing.
     pub cfl: Real,
     /// Particles at the end of the step.
@@ -223,17 +231,22 @@ pub struct Simulation {
     measured: bool,
 }
 
-/// After a step is halved, the steps that follow keep its halves' length until the
-/// simulated time passes `until` (two full steps after the failed one began); then the
-/// full step is tried again.
+/// After a step is halved, or when the compression's growth foretells that the next
+/// one would be, the steps that follow keep the halved length until the simulated time
+/// passes `until` (two full steps on) and the compression they leave is at most half of
+/// [`Limits::halve_above`]; then the full step is tried again.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hold {
     /// The step length held, seconds.
     pub dt: Real,
     /// Its halvings of the full step.
     pub halvings: u32,
-    /// Simulated time until which it holds, seconds.
+    /// Simulated time until which it holds at least, seconds.
     pub until: Real,
+    /// The mean compression the last step left (0.1 is 10%): the hold lasts past
+    /// `until` while it is above half of [`Limits::halve_above`].
+    #[serde(default)]
+    pub compression: Real,
 }
 
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
@@ -468,6 +481,15 @@ impl Simulation {
         {
             return Err(bad("snapshot hold", h.dt, "must be a finite, positive step"));
         }
+        if let Some(h) = snapshot.hold
+            && !(h.compression.is_finite() && h.compression >= 0.0)
+        {
+            return Err(bad(
+                "snapshot hold compression",
+                h.compression,
+                "must be finite and non-negative",
+            ));
+        }
         if let Some((dt, _)) = snapshot
             .pending_steps
             .iter()
@@ -601,7 +623,20 @@ impl Simulation {
     ///
     /// With [`Limits::max_step_halvings`] above 0 a step that fails within itself is taken
     /// again as two halves (the report is the first half's; the second is the next call's).
+    ///
+    /// Called from outside rayon's pool, the step runs on one of its workers: its parallel
+    /// passes (about a hundred a step with DFSPH) then share work among the workers
+    /// directly, instead of each waking them from outside and waiting (a fifth of the
+    /// run time of `scenes/plate.json` at 0.03 s on 2 threads).
     pub fn step(&mut self) -> Result<StepReport> {
+        if rayon::current_thread_index().is_none() {
+            return rayon::scope(|_| self.step_on_worker());
+        }
+        self.step_on_worker()
+    }
+
+    /// [`Simulation::step`] on a worker of rayon's pool.
+    fn step_on_worker(&mut self) -> Result<StepReport> {
         let planned = self.pending.pop().or_else(|| self.held_step());
         let halvings = planned.map_or(0, |(_, k)| k);
         let max_speed0 = max_speed(&self.fluid.velocities).0;
@@ -631,8 +666,11 @@ impl Simulation {
                     dt: 0.5 * dt,
                     halvings: halvings + 1,
                     until: self.time + 2.0 * full,
+                    compression: 0.0,
                 });
-                self.step()
+                let mut report = self.step_on_worker()?;
+                report.redone += 1;
+                Ok(report)
             }
             other => other,
         }
@@ -641,7 +679,7 @@ impl Simulation {
     /// The next step while a halving holds (see [`Hold`]), and `None` once it has expired.
     fn held_step(&mut self) -> Option<(Real, u32)> {
         let h = self.hold?;
-        if self.time < h.until * (1.0 - 1e-12) {
+        if self.time < h.until * (1.0 - 1e-12) || h.compression > 0.5 * self.config.limits.halve_above {
             Some((h.dt, h.halvings))
         } else {
             self.hold = None;
@@ -760,15 +798,17 @@ impl Simulation {
         report.dt = dt;
         report.particles = self.fluid.len();
         let limits = self.config.limits;
-        if halvings < limits.max_step_halvings && !self.fluid.is_empty() {
-            // The step's result, measured as the next step would: a compression the
-            // solve did not foresee (layers stacked on a wall at impact) is undone by
-            // halving this step, since the next step starts from it.
+        if limits.max_step_halvings > 0 && !self.fluid.is_empty() {
+            // The step's result, measured as the next step would (which then reuses the
+            // measurement): a compression the solve did not foresee (layers stacked on a
+            // wall at impact) is undone by halving this step, since the next step starts
+            // from it.
             self.sort_and_build_lists()?;
             self.compute_walls();
             self.compute_densities();
             let (after, _, densest) = self.density_error();
-            if after > limits.halve_above {
+            let may_halve = halvings < limits.max_step_halvings;
+            if after > limits.halve_above && may_halve {
                 return Err(self.blow_up(
                     dt,
                     report.cfl,
@@ -780,6 +820,22 @@ impl Simulation {
                 ));
             }
             self.measured = true;
+            if let Some(h) = &mut self.hold {
+                h.compression = after;
+            }
+            // The next step of this length, if the compression grows as in this one,
+            // would be halved after it: take it at half length now instead (a failed
+            // step costs a whole step's work).
+            let before = report.density_error;
+            if may_halve && after + (after - before).max(0.0) > limits.halve_above {
+                let full = dt * Real::from(1u32 << halvings);
+                self.hold = Some(Hold {
+                    dt: 0.5 * dt,
+                    halvings: halvings + 1,
+                    until: self.time + 2.0 * full,
+                    compression: after,
+                });
+            }
         }
         report.timings.other += t_after.elapsed().as_secs_f64();
         Ok(report)
