@@ -43,8 +43,13 @@
 //!   roots of the quadratic. A container is marched like the shapes below.
 //! - **Box:** a shell is tested face by face: the segment against each face rectangle of
 //!   positive area, so a degenerate box with `min == max` on one axis is a membrane, a
-//!   single rectangle. A solid box is marched with its exact distance, as below.
-//! - **Box, capsule, cylinder, torus (and sphere containers):** `sdf_grid::Shape::distance`
+//!   single rectangle. A solid box is tested in closed form by slab clipping: it is
+//!   deeper than `tol` where the segment meets the box shrunk by `tol` (less the march's
+//!   `1e-6 h` below), and passed where the clipped part enters and leaves through faces of
+//!   the same axis on opposite sides (an end inside stands in with its nearest face). It
+//!   agrees with the march below on random segments (a unit test), and costs a few
+//!   divisions instead of a march along particles resting on its face.
+//! - **Capsule, cylinder, torus (and box and sphere containers):** `sdf_grid::Shape::distance`
 //!   is the exact Euclidean signed distance for each of them (distance to the axis segment
 //!   minus the radius; the 2D rectangle distance in (radial, axial) coordinates; the
 //!   distance to the ring minus the tube radius), hence 1-Lipschitz. Levels are found by
@@ -176,6 +181,8 @@ enum Surface {
     Field { shape: Shape, sign: Real, convex: bool },
     /// A shell box: its face rectangles of positive area, and the box for the cull.
     Faces { faces: Vec<Face>, cuboid: Shape },
+    /// A solid box (not a container), in closed form.
+    Cuboid { min: Point, max: Point },
     /// Triangles.
     Mesh(Box<MeshSurface>),
 }
@@ -464,14 +471,19 @@ impl Check {
                     cuboid: Shape::Cuboid { min, max },
                 }
             }
-            ShapeKind::Box => Surface::Field {
-                shape: checked(Shape::Cuboid {
-                    min: need(s.min, "min")?,
-                    max: need(s.max, "max")?,
-                })?,
-                sign,
-                convex: true,
-            },
+            ShapeKind::Box => {
+                let (min, max) = (need(s.min, "min")?, need(s.max, "max")?);
+                let shape = checked(Shape::Cuboid { min, max })?;
+                if desc.invert {
+                    Surface::Field {
+                        shape,
+                        sign,
+                        convex: true,
+                    }
+                } else {
+                    Surface::Cuboid { min, max }
+                }
+            }
             ShapeKind::Capsule | ShapeKind::Cylinder => {
                 let (a, b, radius) = (need(s.a, "a")?, need(s.b, "b")?, need_r(s.radius, "radius")?);
                 let shape = if s.kind == ShapeKind::Capsule {
@@ -504,6 +516,7 @@ impl Check {
             Surface::Plane { .. } => None,
             Surface::Sphere { center, radius } => Some(Aabb::new(*center, *center).expanded(*radius)),
             Surface::Field { shape, .. } | Surface::Faces { cuboid: shape, .. } => shape.bounds(),
+            Surface::Cuboid { min, max } => Some(Aabb::new(*min, *max)),
             Surface::Mesh(mesh) => Some(mesh.bins.bounds),
         }
         .map(|b| b.expanded(eps));
@@ -580,8 +593,36 @@ impl Check {
                 }
                 faces.iter().any(|f| f.meets(p0, p1))
             }
+            Surface::Cuboid { min, max } => self.cuboid_leaks(min, max, p0, p1),
             Surface::Mesh(mesh) => mesh.leaks(p0, p1, len, self),
         }
+    }
+
+    /// A solid box `min..max`: deeper than `tol` when the segment meets the box shrunk by
+    /// `tol - eps` (open), which is where `φ < -tol + eps`; a passage when it enters and leaves
+    /// through faces of the same axis on opposite sides, from the slab clip of the
+    /// segment (an end inside stands in with its nearest face, as in the march).
+    fn cuboid_leaks(&self, min: &Point, max: &Point, p0: &Point, p1: &Point) -> bool {
+        let d = p1 - p0;
+        // Within `eps` of the level counts as reached, as in the march.
+        if clip_to_box(p0, &d, min, max, self.eps - self.tol, true).is_some() {
+            return true;
+        }
+        let Some(clip) = clip_to_box(p0, &d, min, max, 0.0, false) else {
+            return false;
+        };
+        // (axis, side): the outward normal is `side` along `axis`.
+        let entry = if clip.t_in > 0.0 {
+            (clip.in_axis, -d[clip.in_axis].signum())
+        } else {
+            nearest_face(p0, min, max)
+        };
+        let exit = if clip.t_out < 1.0 {
+            (clip.out_axis, d[clip.out_axis].signum())
+        } else {
+            nearest_face(p1, min, max)
+        };
+        entry.0 == exit.0 && entry.1 * exit.1 < 0.0
     }
 
     /// A closed shell with exact (1-Lipschitz) signed distance `phi`: met when the ends
@@ -676,6 +717,69 @@ impl Check {
         }
         entry.is_some_and(|e| e.dot(&normal(p1)) < 0.0)
     }
+}
+
+/// The part of a segment `p0 + t d`, `t` in `0..=1`, inside the box `min..max` grown by
+/// `grow` metres (shrunk where negative), and the axes whose faces bound it.
+#[derive(Clone, Copy, Debug)]
+struct Clip {
+    t_in: Real,
+    t_out: Real,
+    in_axis: usize,
+    out_axis: usize,
+}
+
+/// The slab clip of a segment against a box grown by `grow`; `None` when they do not
+/// meet. With `open`, only a part of positive length strictly inside counts.
+fn clip_to_box(p0: &Point, d: &Vector, min: &Point, max: &Point, grow: Real, open: bool) -> Option<Clip> {
+    let mut c = Clip {
+        t_in: Real::NEG_INFINITY,
+        t_out: Real::INFINITY,
+        in_axis: 0,
+        out_axis: 0,
+    };
+    for a in 0..3 {
+        let (lo, hi) = (min[a] - grow, max[a] + grow);
+        if lo > hi || (open && lo == hi) {
+            return None;
+        }
+        if d[a] == 0.0 {
+            let outside = if open {
+                p0[a] <= lo || p0[a] >= hi
+            } else {
+                p0[a] < lo || p0[a] > hi
+            };
+            if outside {
+                return None;
+            }
+            continue;
+        }
+        let (t0, t1) = ((lo - p0[a]) / d[a], (hi - p0[a]) / d[a]);
+        let (enter, leave) = (t0.min(t1), t0.max(t1));
+        if enter > c.t_in {
+            (c.t_in, c.in_axis) = (enter, a);
+        }
+        if leave < c.t_out {
+            (c.t_out, c.out_axis) = (leave, a);
+        }
+    }
+    let (a, b) = (c.t_in.max(0.0), c.t_out.min(1.0));
+    let meets = if open { a < b } else { a <= b };
+    meets.then_some(c)
+}
+
+/// The face of the box `min..max` nearest to `p` (inside or on it): (axis, side), the
+/// outward normal being `side` (±1) along `axis`.
+fn nearest_face(p: &Point, min: &Point, max: &Point) -> (usize, Real) {
+    let mut best = (Real::INFINITY, 0, 1.0);
+    for a in 0..3 {
+        for (gap, side) in [(p[a] - min[a], -1.0), (max[a] - p[a], 1.0)] {
+            if gap < best.0 {
+                best = (gap, a, side);
+            }
+        }
+    }
+    (best.1, best.2)
 }
 
 /// Whether `f0` and `f1` are both strictly positive or both strictly negative.
@@ -1519,6 +1623,57 @@ mod tests {
                 assert!((s.distance(&a) - s.distance(&b)).abs() <= (a - b).norm() * (1.0 + 1e-12) + 1e-15);
             }
         }
+    }
+
+    /// The closed form for a solid box agrees with the march that every other solid takes
+    /// (depth by sphere tracing, passages by stepping and bisection), on random segments
+    /// around a plate thinner than twice the tolerance and a thick block.
+    #[rstest]
+    #[case::thin_plate(PLATE, 0.02)]
+    #[case::block(
+        r#"{"shape": {"kind": "box", "min": [-0.3, -0.2, -0.1], "max": [0.3, 0.2, 0.1]}, "cell_size": 0.02}"#,
+        0.3
+    )]
+    fn solid_boxes_in_closed_form_match_the_march(#[case] json: &str, #[case] reach: Real) {
+        let check = Check::new(&body(json), "box", Path::new("."), &LeakOptions::default()).unwrap();
+        let Surface::Cuboid { min, max } = check.surface else {
+            panic!("a solid box is tested in closed form");
+        };
+        let shape = Shape::Cuboid { min, max };
+        let phi = |p: &Point| shape.distance(p);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut leaks, mut agree) = (0, 0);
+        let n = 20_000;
+        for k in 0..n {
+            let a = p(
+                rng.random_range(min.x - reach..max.x + reach),
+                rng.random_range(min.y - reach..max.y + reach),
+                rng.random_range(min.z - reach..max.z + reach),
+            );
+            // Every fourth segment slides along the top face, where resting particles are.
+            let b = if k % 4 == 0 {
+                let a = p(a.x, max.y, a.z);
+                let b = a + Vector::new(rng.random_range(-0.05..0.05), 0.0, rng.random_range(-0.05..0.05));
+                assert!(!check.leaks(&a, &b), "{a:?} {b:?}");
+                continue;
+            } else {
+                a + Vector::new(
+                    rng.random_range(-reach..reach),
+                    rng.random_range(-reach..reach),
+                    rng.random_range(-reach..reach),
+                )
+            };
+            let closed = check.leaks(&a, &b);
+            let marched = check.solid_leaks(&phi, &a, &b, (b - a).norm(), false);
+            leaks += usize::from(closed);
+            agree += usize::from(closed == marched);
+        }
+        let tested = n - n / 4;
+        assert!(
+            leaks > tested / 20,
+            "{leaks} of {tested} leak: too few to compare"
+        );
+        assert_eq!(agree, tested, "{} of {tested} disagree", tested - agree);
     }
 
     #[test]
