@@ -626,8 +626,8 @@ impl Simulation {
     ///
     /// Called from outside rayon's pool, the step runs on one of its workers: its parallel
     /// passes (about a hundred a step with DFSPH) then share work among the workers
-    /// directly, instead of each waking them from outside and waiting (a fifth of the
-    /// run time of `scenes/plate.json` at 0.03 s on 2 threads).
+    /// directly, instead of each waking them from outside and waiting, which costs most
+    /// where the passes are short (small scenes, many solver iterations).
     pub fn step(&mut self) -> Result<StepReport> {
         if rayon::current_thread_index().is_none() {
             return rayon::scope(|_| self.step_on_worker());
