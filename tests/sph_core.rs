@@ -731,10 +731,39 @@ fn a_growing_compression_shortens_the_next_step_before_it_fails() {
         }
         let released = r.halvings > 0 && next.halvings == 0 && w[0].2;
         if released {
-            assert!(after <= 0.5 * bound, "released from a hold at {after}");
+            // Unless it has held for six full steps past its end.
+            let h = hold.expect("a hold before its release");
+            let full = h.dt * Real::from(1u32 << h.halvings);
+            let capped = r.time >= (h.until + 6.0 * full) * (1.0 - 1e-12);
+            assert!(after <= 0.5 * bound || capped, "released from a hold at {after}");
         }
     }
     assert!(foreseen > 0, "no growth foreseen in {} steps", steps.len());
+}
+
+/// A fluid that stays compressed above half of `halve_above` still returns to full steps:
+/// a hold lasts at most six full steps past its end.
+#[test]
+fn a_hold_ends_even_where_the_fluid_stays_compressed() {
+    let bound = 2e-6;
+    let mut scene = small_dam(dfsph(), 2e-2);
+    scene.limits.max_step_halvings = 2;
+    // Far below the solver's tolerance: once the column has slumped, the fluid never
+    // relaxes to half of it.
+    scene.limits.halve_above = bound;
+    let mut sim = scene.build().unwrap();
+    let (mut least, mut full_again) = (Real::INFINITY, 0);
+    while sim.time() < 1.5 {
+        let r = sim.step().unwrap();
+        if r.time > 0.75 {
+            least = least.min(r.density_error);
+            // A full step taken, or tried and taken in halves (as many attempts thrown
+            // away as halvings: the first was full length).
+            full_again += usize::from(r.halvings == 0 || r.redone >= r.halvings);
+        }
+    }
+    assert!(least > 0.5 * bound, "the fluid relaxed to {least}");
+    assert!(full_again > 0, "no full step tried after 0.75 s");
 }
 
 /// A snapshot taken between the two halves of a failed step continues bitwise: the

@@ -608,21 +608,22 @@ impl Check {
         if clip_to_box(p0, &d, min, max, self.eps - self.tol, true).is_some() {
             return true;
         }
-        let Some(clip) = clip_to_box(p0, &d, min, max, 0.0, false) else {
+        // Open: a segment that only lies in a face or along an edge never enters.
+        let Some(clip) = clip_to_box(p0, &d, min, max, 0.0, true) else {
             return false;
         };
         // (axis, side): the outward normal is `side` along `axis`.
         let entry = if clip.t_in > 0.0 {
-            (clip.in_axis, -d[clip.in_axis].signum())
+            Some((clip.in_axis, -d[clip.in_axis].signum()))
         } else {
             nearest_face(p0, min, max)
         };
         let exit = if clip.t_out < 1.0 {
-            (clip.out_axis, d[clip.out_axis].signum())
+            Some((clip.out_axis, d[clip.out_axis].signum()))
         } else {
             nearest_face(p1, min, max)
         };
-        entry.0 == exit.0 && entry.1 * exit.1 < 0.0
+        matches!((entry, exit), (Some((a, s)), Some((b, t))) if a == b && s * t < 0.0)
     }
 
     /// A closed shell with exact (1-Lipschitz) signed distance `phi`: met when the ends
@@ -769,8 +770,9 @@ fn clip_to_box(p0: &Point, d: &Vector, min: &Point, max: &Point, grow: Real, ope
 }
 
 /// The face of the box `min..max` nearest to `p` (inside or on it): (axis, side), the
-/// outward normal being `side` (±1) along `axis`.
-fn nearest_face(p: &Point, min: &Point, max: &Point) -> (usize, Real) {
+/// outward normal being `side` (±1) along `axis`; `None` on the mid-plane between the two
+/// faces of that axis, where the distance's gradient has no component along it.
+fn nearest_face(p: &Point, min: &Point, max: &Point) -> Option<(usize, Real)> {
     let mut best = (Real::INFINITY, 0, 1.0);
     for a in 0..3 {
         for (gap, side) in [(p[a] - min[a], -1.0), (max[a] - p[a], 1.0)] {
@@ -779,7 +781,9 @@ fn nearest_face(p: &Point, min: &Point, max: &Point) -> (usize, Real) {
             }
         }
     }
-    (best.1, best.2)
+    let (gap, a, _) = best;
+    let tied = (p[a] - min[a]) == gap && (max[a] - p[a]) == gap;
+    (!tied).then_some((best.1, best.2))
 }
 
 /// Whether `f0` and `f1` are both strictly positive or both strictly negative.
@@ -1333,6 +1337,9 @@ mod tests {
     #[case::slides_just_inside(p(0.0, 0.0049, 0.0), p(0.003, 0.0049, 0.0), 0)]
     #[case::beside_the_edge(p(0.51, 0.05, 0.0), p(0.51, -0.05, 0.0), 0)]
     #[case::clips_the_corner(p(0.49, 0.006, 0.0), p(0.52, -0.004, 0.0), 0)]
+    #[case::down_the_side_face(p(-0.5, 0.1, 0.0), p(-0.5, -0.1, 0.0), 0)]
+    #[case::along_the_top_edge(p(-0.6, 0.005, 0.5), p(0.6, 0.005, 0.5), 0)]
+    #[case::across_the_top_face(p(-0.6, 0.005, 0.0), p(0.6, 0.005, 0.0), 0)]
     fn thin_plate(#[case] a: Point, #[case] b: Point, #[case] leaks: usize) {
         let mut c = counter(&[body(PLATE)]);
         assert_eq!(step(&mut c, &[(a, b)]), leaks);
@@ -1623,6 +1630,18 @@ mod tests {
                 assert!((s.distance(&a) - s.distance(&b)).abs() <= (a - b).norm() * (1.0 + 1e-12) + 1e-15);
             }
         }
+    }
+
+    /// A segment that ends exactly on the mid-plane of a plate thinner than twice the
+    /// tolerance has not passed, from either side.
+    #[test]
+    fn ending_on_the_mid_plane_is_no_passage() {
+        let thin = r#"{"shape": {"kind": "box", "min": [-0.5, -0.003, -0.5], "max": [0.5, 0.003, 0.5]},
+            "cell_size": 0.02}"#;
+        let mut c = counter(&[body(thin)]);
+        assert_eq!(step(&mut c, &[(p(0.0, 0.1, 0.0), p(0.0, 0.0, 0.0))]), 0);
+        assert_eq!(step(&mut c, &[(p(0.0, -0.1, 0.0), p(0.0, 0.0, 0.0))]), 0);
+        assert_eq!(step(&mut c, &[(p(0.0, 0.1, 0.0), p(0.0, -0.001, 0.0))]), 1);
     }
 
     /// The closed form for a solid box agrees with the march that every other solid takes

@@ -40,6 +40,10 @@ pub enum TimeStep {
 /// is a millionth of its length, beyond any use.
 pub const MAX_STEP_HALVINGS: u32 = 20;
 
+/// Full steps' time a hold may last beyond its `until` while the compression stays above
+/// half of [`Limits::halve_above`] (see [`Hold`]).
+const MAX_HOLD_EXTENSION_STEPS: Real = 6.0;
+
 /// When a run counts as blown up.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Limits {
@@ -59,8 +63,8 @@ pub struct Limits {
     /// end of each step while halvings are allowed, with the neighbour search and
     /// densities the next step then reuses, unless a nozzle adds particles). The
     /// steps after a halving keep the shorter length for two full steps' time, and beyond
-    /// it while the compression they leave is above half of `halve_above`; then the full
-    /// step is tried again. A step is also shortened before it fails: when the
+    /// it while the compression they leave is above half of `halve_above` (for six full
+    /// steps' time at most); then the full step is tried again. A step is also shortened before it fails: when the
     /// compression the last step left, grown once more by that step's growth, would
     /// pass `halve_above`, the steps after it are held at half its length as after a
     /// failure (a failed step costs a whole step's work). A compression beyond
@@ -234,7 +238,8 @@ pub struct Simulation {
 /// After a step is halved, or when the compression's growth foretells that the next
 /// one would be, the steps that follow keep the halved length until the simulated time
 /// passes `until` (two full steps on) and the compression they leave is at most half of
-/// [`Limits::halve_above`]; then the full step is tried again.
+/// [`Limits::halve_above`], or six full steps more have passed; then the full step is
+/// tried again.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hold {
     /// The step length held, seconds.
@@ -679,7 +684,11 @@ impl Simulation {
     /// The next step while a halving holds (see [`Hold`]), and `None` once it has expired.
     fn held_step(&mut self) -> Option<(Real, u32)> {
         let h = self.hold?;
-        if self.time < h.until * (1.0 - 1e-12) || h.compression > 0.5 * self.config.limits.halve_above {
+        let full = h.dt * Real::from(1u32 << h.halvings);
+        // A fluid that settles above half the bound still returns to full steps.
+        let compressed = h.compression > 0.5 * self.config.limits.halve_above
+            && self.time < (h.until + MAX_HOLD_EXTENSION_STEPS * full) * (1.0 - 1e-12);
+        if self.time < h.until * (1.0 - 1e-12) || compressed {
             Some((h.dt, h.halvings))
         } else {
             self.hold = None;
