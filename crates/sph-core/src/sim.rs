@@ -254,6 +254,26 @@ pub struct Hold {
     pub compression: Real,
 }
 
+impl Hold {
+    /// The hold at half of a step of `dt` seconds that was already halved `halvings`
+    /// times, from `time` for two full steps; `compression` is the last one measured.
+    fn halving(dt: Real, halvings: u32, time: Real, compression: Real) -> Self {
+        let mut h = Self {
+            dt: 0.5 * dt,
+            halvings: halvings + 1,
+            until: time,
+            compression,
+        };
+        h.until += 2.0 * h.full_step();
+        h
+    }
+
+    /// The full step it is a fraction of, seconds.
+    fn full_step(&self) -> Real {
+        self.dt * Real::from(1u32 << self.halvings)
+    }
+}
+
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
 /// [`Simulation`] built from the same configuration, solver, walls and emitters.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -666,13 +686,7 @@ impl Simulation {
                 // The steps after it keep the shorter length for two full steps' time: a
                 // failure seldom comes alone (an impact lasts several steps), and each
                 // failed full step is work thrown away.
-                let full = dt * Real::from(1u32 << halvings);
-                self.hold = Some(Hold {
-                    dt: 0.5 * dt,
-                    halvings: halvings + 1,
-                    until: self.time + 2.0 * full,
-                    compression: 0.0,
-                });
+                self.hold = Some(Hold::halving(dt, halvings, self.time, 0.0));
                 let mut report = self.step_on_worker()?;
                 report.redone += 1;
                 Ok(report)
@@ -684,7 +698,7 @@ impl Simulation {
     /// The next step while a halving holds (see [`Hold`]), and `None` once it has expired.
     fn held_step(&mut self) -> Option<(Real, u32)> {
         let h = self.hold?;
-        let full = h.dt * Real::from(1u32 << h.halvings);
+        let full = h.full_step();
         // A fluid that settles above half the bound still returns to full steps.
         let compressed = h.compression > 0.5 * self.config.limits.halve_above
             && self.time < (h.until + MAX_HOLD_EXTENSION_STEPS * full) * (1.0 - 1e-12);
@@ -837,13 +851,7 @@ impl Simulation {
             // step costs a whole step's work).
             let before = report.density_error;
             if may_halve && after + (after - before).max(0.0) > limits.halve_above {
-                let full = dt * Real::from(1u32 << halvings);
-                self.hold = Some(Hold {
-                    dt: 0.5 * dt,
-                    halvings: halvings + 1,
-                    until: self.time + 2.0 * full,
-                    compression: after,
-                });
+                self.hold = Some(Hold::halving(dt, halvings, self.time, after));
             }
         }
         report.timings.other += t_after.elapsed().as_secs_f64();
