@@ -50,7 +50,7 @@ pub use body::{Body, BodyKind, SHELL_BLUR_FACTOR, validate_time_step};
 pub use error::{CollideError, Result};
 pub use pass::{
     CHUNK_SIZE, CollisionMode, NoCollision, ParticleOutcome, Particles, PassOptions, PassReport, StepContext,
-    resolve_one, run_pass,
+    map_chunks, resolve_one, run_pass,
 };
 pub use response::{contact_response, unit_or_none};
 pub use sdf_grid::math;

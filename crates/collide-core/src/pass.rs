@@ -245,6 +245,31 @@ pub fn run_pass<M: CollisionMode + ?Sized>(
     validate_time_step(dt)?;
     body.validate()?;
     mode.check(body, dt)?;
+    let ctx = StepContext::new(body, dt);
+    let cull = options.cull;
+    let reports = map_chunks(particles, |c| {
+        run_chunk(mode, &ctx, cull, c.positions, c.velocities, c.hits)
+    })?;
+    let mut total = PassReport::default();
+    for r in &reports {
+        total.merge(r);
+    }
+    Ok(total)
+}
+
+/// Runs `f` on fixed chunks of [`CHUNK_SIZE`] particles in parallel and returns its
+/// results in chunk order, so that a reduction over them in that order is the same for
+/// any number of threads. Every pass is split this way; a caller that resolves several
+/// bodies per particle (the walls of a fluid) splits its batch with it too.
+///
+/// # Errors
+/// [`CollideError::LengthMismatch`] when `velocities` or `hits` differ in length from
+/// `positions` (nothing is run then).
+pub fn map_chunks<R, F>(particles: Particles<'_>, f: F) -> Result<Vec<R>>
+where
+    R: Send,
+    F: Fn(Particles<'_>) -> R + Sync + Send,
+{
     let Particles {
         positions,
         velocities,
@@ -267,27 +292,23 @@ pub fn run_pass<M: CollisionMode + ?Sized>(
             actual: h.len(),
         });
     }
-    let ctx = StepContext::new(body, dt);
-    let cull = options.cull;
     let chunks = positions
         .par_chunks_mut(CHUNK_SIZE)
         .zip(velocities.par_chunks_mut(CHUNK_SIZE));
-    // Reports are collected in chunk order and summed sequentially: no float sum depends on
-    // how rayon split the work.
-    let reports: Vec<PassReport> = match hits {
+    let chunk = |positions, velocities, hits| Particles {
+        positions,
+        velocities,
+        hits,
+    };
+    // Results are collected in chunk order: no sum over them depends on how rayon split
+    // the work.
+    Ok(match hits {
         Some(h) => chunks
             .zip(h.par_chunks_mut(CHUNK_SIZE))
-            .map(|((p, v), h)| run_chunk(mode, &ctx, cull, p, v, Some(h)))
+            .map(|((p, v), h)| f(chunk(p, v, Some(h))))
             .collect(),
-        None => chunks
-            .map(|(p, v)| run_chunk(mode, &ctx, cull, p, v, None))
-            .collect(),
-    };
-    let mut total = PassReport::default();
-    for r in &reports {
-        total.merge(r);
-    }
-    Ok(total)
+        None => chunks.map(|(p, v)| f(chunk(p, v, None))).collect(),
+    })
 }
 
 fn run_chunk<M: CollisionMode + ?Sized>(
