@@ -23,7 +23,7 @@ fn table1_floor() -> SdfGrid {
 
 /// Table 1 of the paper, column B: the baseline lands on the surface, wherever the exact
 /// answer is. (The printed B values differ from these by up to 0.012 m, and dt = 0.01 has
-/// a misprinted x; both are noted in the digest.)
+/// a misprinted x, which these cases correct.)
 #[rstest]
 #[case(0.4, Point::new(-2.0, 4.0, 0.0), 1)]
 #[case(0.3, Point::new(-2.5, 4.0, 0.0), 1)]

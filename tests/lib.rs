@@ -2,6 +2,7 @@
 
 mod collide_penetration;
 mod collide_predictive;
+mod committed;
 mod scenes;
 mod sdf_grid;
 mod sph_core;

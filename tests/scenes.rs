@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use harness::run::{self, Flow, Progress, RunOptions, Summary};
-use harness::scene::LoadedScene;
 use rstest::rstest;
+use scene::run::{self, Flow, Progress, RunOptions, Summary};
+use scene::spec::LoadedScene;
 
 fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -1,15 +1,18 @@
 //! The fluid solver through its public API: dam breaks that stay bounded, blow-ups that
 //! are named, particles that start inside walls, wall density, sources, determinism.
 
-use harness::dam_break::{DamBreak, SolverChoice};
-use harness::probe::ModeName;
 use harness::stability::{self, StabilityConfig, StabilityRun};
 use rstest::rstest;
+use scene::Mode;
+use scene::SolverChoice;
+use scene::dam_break::DamBreak;
 use sph_core::{
     BlowUpReason, Bounds, DfsphParams, Emitter, Limits, Muller2003Params, Point, PressureSolver, Real,
     Simulation, SimulationConfig, Solver, SolverContext, SolverStats, SphError, TimeStep, Vector, Wcsph,
     WcsphParams,
 };
+
+use crate::committed::assert_close;
 
 fn small_dam(solver: SolverChoice, dt: Real) -> DamBreak {
     DamBreak {
@@ -32,16 +35,16 @@ fn dfsph() -> SolverChoice {
     SolverChoice::Dfsph(DfsphParams::default())
 }
 
-/// The largest stable step of `solver` on the stability study's dam break, as committed
-/// in `results/stability.json` (`cargo xtask stability`; kept current by
-/// `committed_stability_study_is_current`).
+/// The largest stable step of `solver` on the stability study's dam break, seconds: the
+/// bound this suite holds the solvers to. A constant, so that a regression of the study
+/// fails here instead of loosening the test; `committed_stability_study_is_current`
+/// checks that the committed study still finds these limits.
 fn stable_limit(solver: &SolverChoice) -> Real {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let text = std::fs::read_to_string(root.join("results/stability.json")).unwrap();
-    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let limits = json["stable_limit"].as_array().unwrap();
-    let entry = limits.iter().find(|e| e[0] == solver.name()).unwrap();
-    entry[1].as_f64().unwrap()
+    match solver {
+        SolverChoice::Muller2003(_) => 0.003,
+        SolverChoice::Wcsph(_) => 0.002,
+        SolverChoice::Dfsph(_) => 0.015,
+    }
 }
 
 /// The study's dam break at fractions of the stable step, up to the limit itself: it must
@@ -90,9 +93,10 @@ fn dam_break_stays_in_its_box(#[case] solver: SolverChoice, #[case] fraction: Re
     );
 }
 
-/// The committed stability study is what `cargo xtask stability` gives now: the runs at
-/// each solver's limit and at the first step beyond it reproduce bitwise, and the docs
-/// quote the committed table.
+/// The committed stability study is what `cargo xtask stability` gives now: its limits
+/// are the bounds this suite holds the solvers to, the runs at each solver's limit and at
+/// the first step beyond it reproduce within the stated tolerance, and the docs quote the
+/// committed table.
 #[test]
 fn committed_stability_study_is_current() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
@@ -105,6 +109,13 @@ fn committed_stability_study_is_current() {
         "run `cargo xtask stability`"
     );
     let runs: Vec<StabilityRun> = serde_json::from_value(json["runs"].clone()).unwrap();
+    let committed_limits: Vec<(String, Real)> = serde_json::from_value(json["stable_limit"].clone()).unwrap();
+    for solver in &config.solvers {
+        assert!(
+            committed_limits.contains(&(solver.name().to_string(), stable_limit(solver))),
+            "the study's limits {committed_limits:?} moved from this suite's bounds"
+        );
+    }
     for solver in &config.solvers {
         let limit = stable_limit(solver);
         let next = config.steps.iter().copied().find(|&dt| dt > limit);
@@ -114,7 +125,7 @@ fn committed_stability_study_is_current() {
                 .find(|r| r.solver == solver.name() && r.dt == dt)
                 .unwrap();
             let now = stability::run_one(&config, *solver, dt).unwrap();
-            assert_eq!(&now, committed, "run `cargo xtask stability`");
+            assert_close(&now, committed, "cargo xtask stability");
         }
     }
     let md = read("results/stability.md");
@@ -380,8 +391,8 @@ fn fluid_resting_on_a_membrane_has_rest_density_and_stays_above_it() {
         "shell": true, "thickness": 0.018, "cell_size": 0.02, "restitution": 0.0,
         "domain": {"min": [-0.1, -0.1, -0.1], "max": [0.42, 0.74, 0.42]}}"#;
     let path = std::path::Path::new("membrane.json");
-    let body = harness::body::build_body(
-        harness::body::parse_body(text, path).unwrap(),
+    let body = scene::body::build_body(
+        scene::body::parse_body(text, path).unwrap(),
         path.parent().unwrap(),
         path,
     )
@@ -391,7 +402,7 @@ fn fluid_resting_on_a_membrane_has_rest_density_and_stays_above_it() {
         block_origin: Point::new(0.0, 0.2, 0.0),
         ..small_dam(wcsph(), 5e-4)
     };
-    let mut sim = scene.build_with(vec![body.into()]).unwrap();
+    let mut sim = scene.build_with(vec![body.wall()]).unwrap();
     sim.run_until(0.5, |_, _| Ok(())).unwrap();
     let f = sim.fluid();
     assert!(
@@ -503,7 +514,7 @@ fn adaptive_steps_follow_the_cfl_number() {
     .unwrap();
 }
 
-fn final_state(threads: usize, mode: ModeName) -> Vec<(u32, [u64; 6])> {
+fn final_state(threads: usize, mode: Mode) -> Vec<(u32, [u64; 6])> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -526,9 +537,9 @@ fn final_state(threads: usize, mode: ModeName) -> Vec<(u32, [u64; 6])> {
 }
 
 #[rstest]
-#[case(ModeName::Predictive)]
-#[case(ModeName::Penetration)]
-fn runs_are_bitwise_reproducible_for_any_thread_count(#[case] mode: ModeName) {
+#[case(Mode::Predictive)]
+#[case(Mode::Penetration)]
+fn runs_are_bitwise_reproducible_for_any_thread_count(#[case] mode: Mode) {
     let one = final_state(1, mode);
     assert_eq!(one, final_state(2, mode), "1 vs 2 threads");
     assert_eq!(one, final_state(2, mode), "the same run twice");

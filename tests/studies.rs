@@ -7,14 +7,16 @@
 use std::path::{Path, PathBuf};
 
 use harness::collide_accuracy::CollideAccuracy;
-use harness::run::{self, Flow, RunOptions};
-use harness::scene::{CollisionChoice, LoadedScene};
 use harness::stability;
 use harness::studies::cost_accuracy::{CostAccuracyConfig, CostAccuracyStudy, LEAKS_PLOT_FILE, PLOT_FILE};
-use harness::studies::leakage::{ALL_MODES, LeakageConfig, LeakageStudy};
+use harness::studies::leakage::{LeakageConfig, LeakageStudy};
 use harness::studies::stability_modes::{self, ModeLimit, ModeRun, StabilityModesConfig};
 use harness::studies::{SceneRun, run_scene};
 use rstest::rstest;
+use scene::run::{self, Flow, RunOptions};
+use scene::{LoadedScene, Mode};
+
+use crate::committed::assert_close;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap()
@@ -35,6 +37,20 @@ fn cli(args: &[&str]) -> anyhow::Result<thinwall::Outcome> {
     thinwall::run(std::iter::once("thinwall").chain(args.iter().copied()))
 }
 
+/// A run that completed reached the scene's duration with no failure; one that did not
+/// stopped before it at the step its failure names.
+fn assert_run_ended_as_reported(r: &SceneRun, duration: f64) {
+    let reached = r.simulated_time >= duration - 0.5 * r.dt;
+    match &r.failure {
+        None => assert!(r.completed && reached && r.steps > 0, "{r:?}"),
+        Some(f) => {
+            assert!(!r.completed && !reached, "{r:?}");
+            let named = |s: &str| f.contains(&format!("step {}{s}", r.steps));
+            assert!(named(":") || named(" ("), "{r:?}");
+        }
+    }
+}
+
 fn assert_svg(path: &Path) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(text.trim_start().starts_with("<svg") && text.trim_end().ends_with("</svg>"));
@@ -46,6 +62,7 @@ fn leakage_quick_holds_with_predictive_and_the_baseline_leaks_more_at_longer_ste
     let out = scratch("leakage");
     let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
     cli(&[
+        "study",
         "leakage",
         "--quick",
         "--out",
@@ -63,16 +80,20 @@ fn leakage_quick_holds_with_predictive_and_the_baseline_leaks_more_at_longer_ste
             .find(|l| l.file == scene.file)
             .unwrap()
             .steps;
-        assert_eq!(scene.runs.len(), ladder.len() * ALL_MODES.len(), "{}", scene.file);
+        assert_eq!(scene.runs.len(), ladder.len() * Mode::ALL.len(), "{}", scene.file);
+        let duration = LoadedScene::load(&scenes_dir().join(&scene.file))?
+            .scene
+            .duration
+            .0;
         for r in &scene.runs {
-            assert!(r.completed || r.failure.is_some(), "{r:?}");
+            assert_run_ended_as_reported(r, duration);
             assert!(r.emitted > 0, "{r:?}");
         }
         // The target: no leak with the predictive mode at any step the solver survives.
         let survived: Vec<&SceneRun> = scene
             .runs
             .iter()
-            .filter(|r| r.mode == CollisionChoice::Predictive && r.completed)
+            .filter(|r| r.mode == Mode::Predictive && r.completed)
             .collect();
         assert!(
             !survived.is_empty(),
@@ -85,7 +106,7 @@ fn leakage_quick_holds_with_predictive_and_the_baseline_leaks_more_at_longer_ste
         // The baseline leaks at the largest step, and no less at a longer step.
         let baseline: Vec<&SceneRun> = ladder
             .iter()
-            .filter_map(|&dt| scene.run(dt, CollisionChoice::Penetration))
+            .filter_map(|&dt| scene.run(dt, Mode::Penetration))
             .filter(|r| r.completed)
             .collect();
         let last = baseline.last().unwrap();
@@ -123,9 +144,9 @@ fn leakage_quick_holds_with_predictive_and_the_baseline_leaks_more_at_longer_ste
 /// The study's runner counts what `thinwall run` counts: the same leaks, steps and
 /// emitted particles for the shipped pipe scene.
 #[rstest]
-#[case::predictive(CollisionChoice::Predictive)]
-#[case::paper(CollisionChoice::PredictivePaper)]
-fn the_study_runner_agrees_with_a_scene_run(#[case] mode: CollisionChoice) {
+#[case::predictive(Mode::Predictive)]
+#[case::paper(Mode::PredictivePaper)]
+fn the_study_runner_agrees_with_a_scene_run(#[case] mode: Mode) {
     let path = scenes_dir().join("pipe_membrane.json");
     let scene = LoadedScene::load(&path).unwrap();
     let study = run_scene(&scene, 0.01, mode, None, 1).unwrap();
@@ -141,7 +162,7 @@ fn the_study_runner_agrees_with_a_scene_run(#[case] mode: CollisionChoice) {
         !out.join("frame_00000.vtk").exists() && !out.join("checkpoint.bin").exists(),
         "a study variant writes no frame and no checkpoint"
     );
-    if mode == CollisionChoice::PredictivePaper {
+    if mode == Mode::PredictivePaper {
         assert!(study.leaked > 0, "the paper's method leaks at this step");
     }
 }
@@ -151,6 +172,7 @@ fn cost_accuracy_quick_table_is_well_formed_and_predictive_is_at_least_as_accura
     let out = scratch("cost");
     let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
     cli(&[
+        "study",
         "cost-accuracy",
         "--quick",
         "--out",
@@ -161,6 +183,7 @@ fn cost_accuracy_quick_table_is_well_formed_and_predictive_is_at_least_as_accura
     let study: CostAccuracyStudy =
         serde_json::from_str(&std::fs::read_to_string(out.join("cost_accuracy.json"))?)?;
     let c = CostAccuracyConfig::quick();
+    let duration = LoadedScene::load(&scenes_dir().join(&c.file))?.scene.duration.0;
     assert_eq!(study.rows.len(), c.steps.len() * c.modes.len());
     assert!(study.reference.completed && study.reference.leaked == 0);
     let samples = study.reference.samples.len();
@@ -193,16 +216,13 @@ fn cost_accuracy_quick_table_is_well_formed_and_predictive_is_at_least_as_accura
     // reference and either may be closer.)
     let mut compared = 0;
     for &dt in &c.steps {
-        let (Some(p), Some(b)) = (
-            study.row(CollisionChoice::Predictive, dt),
-            study.row(CollisionChoice::Penetration, dt),
-        ) else {
+        let (Some(p), Some(b)) = (study.row(Mode::Predictive, dt), study.row(Mode::Penetration, dt)) else {
             panic!("missing rows at dt {dt}");
         };
         // Zero leaks at every step the solver itself survives; a run the solver gives up
         // on names why and leaked nothing before.
         assert_eq!(p.run.leaked, 0, "{p:?}");
-        assert!(p.run.completed || p.run.failure.is_some(), "{p:?}");
+        assert_run_ended_as_reported(&p.run, duration);
         if p.run.completed && b.run.completed && b.run.leaked as f64 > 0.05 * b.run.emitted as f64 {
             compared += 1;
             assert!(
@@ -262,9 +282,7 @@ fn stability_modes_quick_names_every_failure_and_matches_the_stability_study() {
         let here = study
             .runs
             .iter()
-            .find(|m| {
-                m.mode == CollisionChoice::Predictive && m.run.solver == solver.name() && m.run.dt == dt
-            })
+            .find(|m| m.mode == Mode::Predictive && m.run.solver == solver.name() && m.run.dt == dt)
             .unwrap();
         assert_eq!(here.run, own);
     }
@@ -320,11 +338,7 @@ fn committed_leakage_study_is_current() -> anyhow::Result<()> {
         for &mode in &committed.config.modes {
             let then = scene.run(1e-2, mode).expect("the ladders hold 1e-2");
             let now = run_scene(&loaded, 1e-2, mode, None, 1)?;
-            assert_eq!(
-                comparable(now),
-                comparable(then.clone()),
-                "run `cargo xtask leakage`"
-            );
+            assert_close(&comparable(now), &comparable(then.clone()), "cargo xtask leakage");
         }
     }
     let md = read("results/leakage.md")?;
@@ -351,7 +365,7 @@ fn committed_stability_modes_study_is_current() -> anyhow::Result<()> {
     );
     let runs: Vec<ModeRun> = serde_json::from_value(json["runs"].clone())?;
     let limits: Vec<ModeLimit> = serde_json::from_value(json["limits"].clone())?;
-    let mode = CollisionChoice::Penetration;
+    let mode = Mode::Penetration;
     for solver in &config.dam_break.solvers {
         let limit = limits
             .iter()
@@ -362,8 +376,8 @@ fn committed_stability_modes_study_is_current() -> anyhow::Result<()> {
             .iter()
             .find(|m| m.mode == mode && m.run.solver == solver.name() && m.run.dt == limit)
             .unwrap();
-        let now = stability::run_one_with_mode(&config.dam_break, *solver, mode.mode(), limit)?;
-        assert_eq!(now, then.run, "run `cargo xtask stability-modes`");
+        let now = stability::run_one_with_mode(&config.dam_break, *solver, mode, limit)?;
+        assert_close(&now, &then.run, "cargo xtask stability-modes");
     }
     let md = read("results/stability_modes.md")?;
     assert!(

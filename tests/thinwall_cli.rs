@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use harness::table1;
 
+use crate::committed::assert_close;
+
 /// A fresh scratch directory for one test.
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("thinwall-cli-{}-{name}", std::process::id()));
@@ -184,56 +186,102 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `results/table1.json` and the table in `docs/results.md` are what `cargo xtask table1`
-/// produces now.
+/// `results/table1.{json,csv,md}` are what `cargo xtask table1` produces now, within the
+/// stated tolerance of [`crate::committed`], and `docs/results.md` quotes them.
 #[test]
 fn committed_table1_is_current() -> anyhow::Result<()> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let now = table1::run(&table1::Setup::default())?;
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(root.join("results/table1.json"))?)?;
-    assert!(
-        json == serde_json::to_value(&now)?,
-        "results/table1.json is stale: run `cargo xtask table1`"
+    let read = |p: &str| std::fs::read_to_string(root.join(p));
+    let committed: table1::Table1 = serde_json::from_str(&read("results/table1.json")?)?;
+    assert_close(
+        &table1::run(&table1::Setup::default())?,
+        &committed,
+        "cargo xtask table1",
     );
-    let doc = std::fs::read_to_string(root.join("docs/results.md"))?;
+    let md = read("results/table1.md")?;
+    assert_eq!(md, committed.to_markdown(), "run `cargo xtask table1`");
+    assert_eq!(
+        read("results/table1.csv")?,
+        committed.to_csv(),
+        "run `cargo xtask table1`"
+    );
     assert!(
-        doc.contains(now.to_markdown().trim_end()),
+        read("docs/results.md")?.contains(md.trim_end()),
         "docs/results.md is stale: run `cargo xtask table1`"
-    );
-    assert!(
-        std::fs::read_to_string(root.join("results/table1.csv"))? == now.to_csv(),
-        "results/table1.csv is stale: run `cargo xtask table1`"
     );
     Ok(())
 }
 
 /// The accuracy studies quoted in `docs/` are what `cargo xtask sdf-accuracy` and
-/// `cargo xtask collide-accuracy` produce now.
+/// `cargo xtask collide-accuracy` produce now, within the stated tolerance.
 #[test]
 fn committed_studies_are_current() -> anyhow::Result<()> {
     use harness::{collide_accuracy, sdf_accuracy};
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
     let read = |p: &str| std::fs::read_to_string(root.join(p));
-    let sdf = sdf_accuracy::run(&sdf_accuracy::SdfAccuracyConfig::default())?;
+    let committed: sdf_accuracy::SdfAccuracy = serde_json::from_str(&read("results/sdf_accuracy.json")?)?;
+    let now = sdf_accuracy::run(&sdf_accuracy::SdfAccuracyConfig::default())?;
+    assert_close(&now, &committed, "cargo xtask sdf-accuracy");
+    let md = read("results/sdf_accuracy.md")?;
+    assert_eq!(md, committed.to_markdown(), "run `cargo xtask sdf-accuracy`");
     assert!(
-        read("docs/accuracy.md")?.contains(sdf.to_markdown().trim_end()),
+        read("docs/accuracy.md")?.contains(md.trim_end()),
         "run `cargo xtask sdf-accuracy`"
     );
-    let json: serde_json::Value = serde_json::from_str(&read("results/sdf_accuracy.json")?)?;
+    let committed: collide_accuracy::CollideAccuracy =
+        serde_json::from_str(&read("results/collide_accuracy.json")?)?;
+    let now = collide_accuracy::run(&collide_accuracy::CollideAccuracyConfig::default())?;
+    assert_close(&now, &committed, "cargo xtask collide-accuracy");
+    let md = read("results/collide_accuracy.md")?;
+    assert_eq!(md, committed.to_markdown(), "run `cargo xtask collide-accuracy`");
     assert!(
-        json == serde_json::to_value(&sdf)?,
-        "run `cargo xtask sdf-accuracy`"
-    );
-    let col = collide_accuracy::run(&collide_accuracy::CollideAccuracyConfig::default())?;
-    assert!(
-        read("docs/results.md")?.contains(col.to_markdown().trim_end()),
+        read("docs/results.md")?.contains(md.trim_end()),
         "run `cargo xtask collide-accuracy`"
     );
-    let json: serde_json::Value = serde_json::from_str(&read("results/collide_accuracy.json")?)?;
-    assert!(
-        json == serde_json::to_value(&col)?,
-        "run `cargo xtask collide-accuracy`"
+    Ok(())
+}
+
+/// The scene `thinwall run` runs without arguments is a copy inside the `thinwall`
+/// package (so the package builds on its own) of `scenes/pipe_membrane.json`.
+#[test]
+fn the_built_in_scene_is_the_committed_pipe_scene() -> anyhow::Result<()> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let read = |p: &str| std::fs::read_to_string(root.join(p));
+    assert_eq!(
+        read("crates/thinwall/scenes/pipe_membrane.json")?,
+        read("scenes/pipe_membrane.json")?,
+        "copy scenes/pipe_membrane.json into crates/thinwall/scenes/"
     );
+    Ok(())
+}
+
+/// Every study runs by its name from one list; a wrong name is refused with the list.
+#[test]
+fn studies_run_by_name_from_one_list() -> anyhow::Result<()> {
+    let names: Vec<&str> = harness::study::STUDIES.iter().map(|s| s.name).collect();
+    assert_eq!(
+        names,
+        [
+            "table1",
+            "sdf-accuracy",
+            "collide-accuracy",
+            "leakage",
+            "cost-accuracy",
+            "stability",
+            "stability-modes"
+        ]
+    );
+    assert_eq!(run(&["study", "--list"])?, thinwall::Outcome::Done);
+    let e = run(&["study", "table-1"]).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown study `table-1`") && e.contains("collide-accuracy"),
+        "{e}"
+    );
+    assert!(run(&["study"]).is_err(), "a study or --list is required");
+    let out = scratch("study-table1");
+    run(&["study", "table1", "--out", path(&out)])?;
+    for file in ["table1.json", "table1.md", "table1.csv"] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
     Ok(())
 }

@@ -6,7 +6,8 @@
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use harness::dam_break::{DamBreak, SolverChoice};
+use scene::SolverChoice;
+use scene::dam_break::DamBreak;
 use sph_core::{DfsphParams, Muller2003Params, Simulation, StepTimings, TimeStep, Vector, WcsphParams};
 
 /// Steps run before timing, so the block is moving and the neighbour lists are warm.

@@ -1,5 +1,5 @@
 //! Table 1 of the paper: both predictive variants reproduce column A (the exact answer)
-//! on the setup the digest reconstructs.
+//! on the setup reconstructed from the paper's text (`harness::table1::Setup`).
 
 use collide_core::math::{Aabb, Point, Real, Vector};
 use collide_core::{Body, CollisionMode, Particles};

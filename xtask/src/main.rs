@@ -10,52 +10,37 @@ const USAGE: &str = "\
 usage: cargo xtask <task>
 
 tasks:
-  table1         reproduce the paper's Table 1: results/table1.{json,csv,md}, docs/results.md
-  sdf-accuracy   measure generated distance fields: results/sdf_accuracy.{json,md}, docs/accuracy.md
-  collide-accuracy
-                 error against time step per shape and mode: results/collide_accuracy.{json,md}, collide_accuracy_*.svg, docs/results.md
-  stability      the largest stable step per solver: results/stability.{json,md}, docs/results.md
-  leakage        leaks against time step per mode (pipe, cup): results/leakage.{json,md,svg}, docs/results.md
-  cost-accuracy  wall time against accuracy per mode (pipe): results/cost_accuracy.{json,md,svg}, docs/results.md
-  stability-modes
-                 the largest stable step per solver and mode: results/stability_modes.{json,md}, docs/results.md
-  studies [NAME...]
-                 every study behind \"fast and accurate\" (collide-accuracy, leakage, cost-accuracy,
-                 stability, stability-modes), or only those named
+  STUDY [ARGS...]  run one study (`cargo xtask list` names them) into results/ and splice its
+                   table into the document that quotes it, e.g. `cargo xtask table1`
+  studies [STUDY...]
+                   every study in turn, or only those named, with the time each took
+  list             the studies: name, result stem, document, what each measures
 ";
 
-/// The studies `cargo xtask studies` runs, in order: (task, results stem).
-const STUDIES: [(&str, &str); 5] = [
-    ("collide-accuracy", "collide_accuracy"),
-    ("leakage", "leakage"),
-    ("cost-accuracy", "cost_accuracy"),
-    ("stability", "stability"),
-    ("stability-modes", "stability_modes"),
-];
+/// A study as `thinwall study --list` prints it.
+struct Study {
+    name: String,
+    stem: String,
+    doc: String,
+}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = project_root();
     let result = match args.first().map(String::as_str) {
-        Some("table1") => table1(&root, &args[1..]),
-        Some("sdf-accuracy") => study(
-            &root,
-            "sdf-accuracy",
-            "sdf_accuracy",
-            "docs/accuracy.md",
-            &args[1..],
-        ),
-        Some("studies") => studies(&root, &args[1..]),
-        Some(task) if STUDIES.iter().any(|(t, _)| *t == task) => {
-            let stem = STUDIES.iter().find(|(t, _)| *t == task).map_or(task, |(_, s)| *s);
-            study(&root, task, stem, "docs/results.md", &args[1..])
-        }
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             Ok(())
         }
-        Some(other) => Err(format!("unknown task `{other}`\n\n{USAGE}")),
         None => Err(USAGE.to_string()),
+        Some("list") => thinwall(&root, &["study", "--list"]),
+        Some(task) => studies_list(&root).and_then(|list| match task {
+            "studies" => studies(&root, &list, &args[1..]),
+            _ => match list.iter().find(|s| s.name == task) {
+                Some(s) => study(&root, s, &args[1..]),
+                None => Err(format!("unknown task `{task}`\n\n{USAGE}")),
+            },
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -74,13 +59,20 @@ fn project_root() -> PathBuf {
         .to_path_buf()
 }
 
-/// Runs `cargo run --release -p thinwall -- ARGS` from the root.
-fn thinwall(root: &Path, args: &[&str]) -> Result<(), String> {
+/// `cargo run --release -p thinwall -- ARGS` from the root.
+fn thinwall_command(root: &Path, args: &[&str]) -> Command {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
+    let mut command = Command::new(cargo);
+    command
         .current_dir(root)
         .args(["run", "--release", "--quiet", "-p", "thinwall", "--"])
-        .args(args)
+        .args(args);
+    command
+}
+
+/// Runs `thinwall ARGS` from the root.
+fn thinwall(root: &Path, args: &[&str]) -> Result<(), String> {
+    let status = thinwall_command(root, args)
         .status()
         .map_err(|e| format!("cannot run cargo: {e}"))?;
     if status.success() {
@@ -90,49 +82,89 @@ fn thinwall(root: &Path, args: &[&str]) -> Result<(), String> {
     }
 }
 
-fn table1(root: &Path, extra: &[String]) -> Result<(), String> {
-    let mut args = vec!["table1", "--out", "results"];
-    args.extend(extra.iter().map(String::as_str));
-    thinwall(root, &args)?;
-    let md = read(&root.join("results/table1.md"))?;
-    docs::write_section(&root.join("docs/results.md"), "table1", &md)
+/// The studies, from the one list that `thinwall study --list` prints.
+fn studies_list(root: &Path) -> Result<Vec<Study>, String> {
+    let output = thinwall_command(root, &["study", "--list"])
+        .output()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "`thinwall study --list` failed ({}): {}",
+            output.status,
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    parse_list(&String::from_utf8_lossy(&output.stdout))
 }
 
-/// Runs the study `command` of `thinwall`, which writes `results/{stem}.md`, and splices
-/// that into the section named `command` of `doc`.
-fn study(root: &Path, command: &str, stem: &str, doc: &str, extra: &[String]) -> Result<(), String> {
-    let mut args = vec![command, "--out", "results"];
-    args.extend(extra.iter().map(String::as_str));
-    thinwall(root, &args)?;
-    let md = read(&root.join(format!("results/{stem}.md")))?;
-    docs::write_section(&root.join(doc), command, &md)
+fn parse_list(text: &str) -> Result<Vec<Study>, String> {
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|line| match line.split('\t').collect::<Vec<_>>()[..] {
+            [name, stem, doc, _about] => Ok(Study {
+                name: name.into(),
+                stem: stem.into(),
+                doc: doc.into(),
+            }),
+            _ => Err(format!(
+                "`thinwall study --list` printed `{line}`, expected four tab-separated fields"
+            )),
+        })
+        .collect()
 }
 
-/// Runs the studies named in `names` (every one of [`STUDIES`] when empty), each into
-/// `results/` and its section of `docs/results.md`, and prints how long each took.
-fn studies(root: &Path, names: &[String]) -> Result<(), String> {
-    if let Some(bad) = names.iter().find(|n| !STUDIES.iter().any(|(t, _)| t == n)) {
-        let known: Vec<&str> = STUDIES.iter().map(|(t, _)| *t).collect();
+/// Runs `study` into `results/` and splices its Markdown into the section of its
+/// document named after it.
+fn study(root: &Path, study: &Study, extra: &[String]) -> Result<(), String> {
+    let mut args = vec!["study", &study.name, "--out", "results"];
+    args.extend(extra.iter().map(String::as_str));
+    thinwall(root, &args)?;
+    let md = read(&root.join(format!("results/{}.md", study.stem)))?;
+    docs::write_section(&root.join(&study.doc), &study.name, &md)
+}
+
+/// Runs the studies named in `names` (every one when empty), in list order, and prints
+/// how long each took.
+fn studies(root: &Path, list: &[Study], names: &[String]) -> Result<(), String> {
+    if let Some(bad) = names.iter().find(|n| !list.iter().any(|s| &s.name == *n)) {
+        let known: Vec<&str> = list.iter().map(|s| s.name.as_str()).collect();
         return Err(format!(
             "unknown study `{bad}` (expected one of {})",
             known.join(", ")
         ));
     }
     let mut times = Vec::new();
-    for (task, stem) in STUDIES {
-        if !names.is_empty() && !names.iter().any(|n| n == task) {
+    for s in list {
+        if !names.is_empty() && !names.contains(&s.name) {
             continue;
         }
         let clock = std::time::Instant::now();
-        study(root, task, stem, "docs/results.md", &[])?;
-        times.push((task, clock.elapsed().as_secs_f64()));
+        study(root, s, &[])?;
+        times.push((&s.name, clock.elapsed().as_secs_f64()));
     }
-    for (task, seconds) in times {
-        println!("{task}: {seconds:.1} s");
+    for (name, seconds) in times {
+        println!("{name}: {seconds:.1} s");
     }
     Ok(())
 }
 
 fn read(path: &Path) -> Result<String, String> {
     std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_study_list() {
+        let list = parse_list("table1\ttable1\tdocs/results.md\tthe paper's Table 1\n\n").unwrap();
+        assert_eq!(list.len(), 1);
+        assert_eq!(
+            (list[0].name.as_str(), list[0].stem.as_str()),
+            ("table1", "table1")
+        );
+        assert_eq!(list[0].doc, "docs/results.md");
+        assert!(parse_list("table1 table1\n").is_err());
+    }
 }

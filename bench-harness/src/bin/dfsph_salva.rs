@@ -1,4 +1,4 @@
-//! The DFSPH dam break of `harness::dam_break::DamBreak::cube`, run by Thinwall or by the
+//! The DFSPH dam break of `scene::dam_break::DamBreak::cube`, run by Thinwall or by the
 //! `salva3d` crate on the same particles, printing one JSON line of throughput (feature
 //! `salva`).
 //!
@@ -32,13 +32,14 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use harness::dam_break::{DamBreak, SolverChoice};
 use salva3d::LiquidWorld;
 use salva3d::kernel::{CubicSplineKernel, Kernel};
 use salva3d::math::Vector as SVector;
 use salva3d::object::interaction_groups::InteractionGroups;
 use salva3d::object::{Boundary, Fluid};
 use salva3d::solver::{DFSPHSolver, DfsphParameters, XSPHViscosity};
+use scene::SolverChoice;
+use scene::dam_break::DamBreak;
 use sph_core::{DfsphParams, TimeStep};
 
 /// Particle spacing, metres (twice the radius).

@@ -190,7 +190,7 @@ impl CollisionMode for Predictive {
     fn name(&self) -> &'static str {
         match self.options.variant {
             Variant::Paper => "predictive-paper",
-            Variant::Exact => "predictive-exact",
+            Variant::Exact => "predictive",
         }
     }
 

@@ -1,12 +1,14 @@
-//! The fluid's walls from SDF bodies: `sph-core`'s [`Boundary`] over `collide-core` bodies
-//! and any collision mode.
+//! SDF bodies as the walls of an SPH fluid: `sph-core`'s [`Boundary`] over `collide-core`
+//! bodies and any collision mode.
 //!
-//! This is where the fluid solver meets the collision crates; neither knows the other.
+//! This is the one place where the fluid solver meets the collision crates; neither knows
+//! the other. It opens no files and reads no configuration: a scene builds its [`Wall`]s
+//! and picks the mode.
 
 use collide_core::{
-    Body, CHUNK_SIZE, CollisionMode, PassOptions, PassReport, StepContext, resolve_one, validate_time_step,
+    Body, CollisionMode, Particles, PassOptions, PassReport, StepContext, map_chunks, resolve_one,
+    validate_time_step,
 };
-use rayon::prelude::*;
 use sdf_grid::SdfGrid;
 use sdf_grid::math::{Point, Real, Vector};
 use sph_core::{Boundary, BoundaryError, BoundaryReport, WallSample};
@@ -44,19 +46,6 @@ impl Wall {
     }
 }
 
-impl From<crate::body::LoadedBody> for Wall {
-    /// A wall from a body description (`thinwall collide`'s BODY.json), with its contact
-    /// parameters.
-    fn from(body: crate::body::LoadedBody) -> Self {
-        Self {
-            thickness: body.desc.thickness.0,
-            restitution: body.desc.restitution.0,
-            friction: body.desc.friction.0,
-            grid: body.grid,
-        }
-    }
-}
-
 /// Walls resolved with one collision mode.
 ///
 /// Bodies are resolved one after another, per particle: the first moves the particle over
@@ -88,16 +77,6 @@ impl SdfWalls {
             mode,
             options: PassOptions::default(),
         })
-    }
-
-    /// The walls.
-    pub fn walls(&self) -> &[Wall] {
-        &self.walls
-    }
-
-    /// The collision mode's name.
-    pub fn mode_name(&self) -> &'static str {
-        self.mode.name()
     }
 }
 
@@ -140,28 +119,16 @@ impl Boundary for SdfWalls {
             self.mode.check(&body, dt)?;
             ctxs.push(StepContext::new(&body, dt));
         }
-        if velocities.len() != positions.len() {
-            return Err(Box::new(collide_core::CollideError::LengthMismatch {
-                what: "velocities",
-                expected: positions.len(),
-                actual: velocities.len(),
-            }));
-        }
         let mode = &*self.mode;
         let cull = self.options.cull;
-        // Fixed chunks reduced in order: the same report for any thread count.
-        let reports: Vec<(PassReport, usize)> = positions
-            .par_chunks_mut(CHUNK_SIZE)
-            .zip(velocities.par_chunks_mut(CHUNK_SIZE))
-            .map(|(ps, vs)| {
-                let mut report = PassReport::default();
-                let mut held = 0;
-                for (p, v) in ps.iter_mut().zip(vs.iter_mut()) {
-                    held += usize::from(!resolve_walls(mode, &ctxs, cull, dt, p, v, &mut report));
-                }
-                (report, held)
-            })
-            .collect();
+        let reports = map_chunks(Particles::new(positions, velocities), |c| {
+            let mut report = PassReport::default();
+            let mut held = 0;
+            for (p, v) in c.positions.iter_mut().zip(c.velocities.iter_mut()) {
+                held += usize::from(!resolve_walls(mode, &ctxs, cull, dt, p, v, &mut report));
+            }
+            (report, held)
+        })?;
         let mut total = PassReport::default();
         let mut held = 0;
         for (r, h) in &reports {
@@ -280,6 +247,8 @@ mod tests {
     use sdf_grid::math::Aabb;
     use sdf_grid::{GridSpec, Shape};
 
+    use collide_predictive::{Predictive, Variant};
+
     use super::*;
 
     fn floor() -> SdfGrid {
@@ -299,7 +268,7 @@ mod tests {
     fn projects_particles_out_and_samples_walls() {
         let walls = SdfWalls::new(
             vec![Wall::new(floor())],
-            crate::probe::ModeName::Predictive.mode(),
+            Box::new(Predictive::variant(Variant::Exact)),
         )
         .unwrap();
         let mut p = vec![Point::new(0.1, -0.3, 0.2), Point::new(0.0, 0.5, 0.0)];
@@ -333,7 +302,7 @@ mod tests {
         };
         let walls = SdfWalls::new(
             vec![Wall::new(floor()), Wall::new(ceiling)],
-            crate::probe::ModeName::Predictive.mode(),
+            Box::new(Predictive::variant(Variant::Exact)),
         )
         .unwrap();
         let mut p = vec![Point::new(0.0, 0.25, 0.0); 3];
@@ -373,7 +342,7 @@ mod tests {
                 inelastic(sample_shape(&plate, spec).unwrap()),
                 inelastic(sample_shape(&wall, spec).unwrap()),
             ],
-            crate::probe::ModeName::Predictive.mode(),
+            Box::new(Predictive::variant(Variant::Exact)),
         )
         .unwrap()
     }

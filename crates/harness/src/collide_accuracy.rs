@@ -33,11 +33,11 @@
 
 use collide_core::math::{Point, Real, Vector};
 use collide_core::{Body, CollisionMode, Particles};
-use collide_penetration::Penetration;
 use collide_predictive::{Predictive, PredictiveOptions, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use scene::Mode;
 use sdf_grid::generate::sample_shape;
 use sdf_grid::{FieldKind, GridSpec, SdfGrid, Shape};
 
@@ -123,46 +123,19 @@ impl StudyShape {
     }
 }
 
-/// A collision mode of the study.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StudyMode {
-    /// The baseline, `Penetration::default()`: push-out at the end point.
-    Penetration,
-    /// The paper's method as printed, `Predictive::variant(Variant::Paper)`.
-    PredictivePaper,
-    /// The exact time-of-impact variant, `Predictive::variant(Variant::Exact)` with
-    /// [`CollideAccuracyConfig::max_bounces`] contacts per step at most.
-    Predictive,
-}
+/// The modes in the study's table order: the baseline first.
+pub const MODES: [Mode; 3] = [Mode::Penetration, Mode::PredictivePaper, Mode::Predictive];
 
-impl StudyMode {
-    /// Every mode, in table order.
-    pub const ALL: [StudyMode; 3] = [
-        StudyMode::Penetration,
-        StudyMode::PredictivePaper,
-        StudyMode::Predictive,
-    ];
-
-    /// The name used in tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            StudyMode::Penetration => "penetration",
-            StudyMode::PredictivePaper => "predictive-paper",
-            StudyMode::Predictive => "predictive",
-        }
-    }
-
-    fn mode(self, max_bounces: u32) -> Box<dyn CollisionMode> {
-        match self {
-            StudyMode::Penetration => Box::new(Penetration::default()),
-            StudyMode::PredictivePaper => Box::new(Predictive::variant(Variant::Paper)),
-            StudyMode::Predictive => Box::new(Predictive::new(
-                PredictiveOptions::default()
-                    .with_variant(Variant::Exact)
-                    .with_max_bounces(max_bounces),
-            )),
-        }
+/// The mode as the study runs it: the exact variant with at most `max_bounces` contacts
+/// per step ([`CollideAccuracyConfig::max_bounces`]), the others with their defaults.
+fn study_mode(mode: Mode, max_bounces: u32) -> Box<dyn CollisionMode> {
+    match mode {
+        Mode::Predictive => Box::new(Predictive::new(
+            PredictiveOptions::default()
+                .with_variant(Variant::Exact)
+                .with_max_bounces(max_bounces),
+        )),
+        other => other.build(),
     }
 }
 
@@ -178,7 +151,7 @@ pub struct CollideAccuracyConfig {
     /// The bodies.
     pub shapes: Vec<StudyShape>,
     /// The collision modes.
-    pub modes: Vec<StudyMode>,
+    pub modes: Vec<Mode>,
     /// Paths per (shape, step); every mode moves the same ones.
     pub paths: usize,
     /// Most reflections per analytic path, and the exact variant's bound on contacts per
@@ -196,7 +169,7 @@ impl Default for CollideAccuracyConfig {
             speed: 2.0,
             steps_cells: vec![0.5, 2.0, 10.0, 30.0, 100.0],
             shapes: StudyShape::ALL.to_vec(),
-            modes: StudyMode::ALL.to_vec(),
+            modes: MODES.to_vec(),
             paths: 20_000,
             max_bounces: 64,
             seed: 2011,
@@ -245,7 +218,7 @@ pub struct CollideAccuracyRow {
     /// The body.
     pub shape: StudyShape,
     /// The collision mode.
-    pub mode: StudyMode,
+    pub mode: Mode,
     /// Step length `|v| dt / h`, cell sizes.
     pub step_cells: Real,
     /// Time step, seconds.
@@ -291,7 +264,7 @@ pub struct CollideAccuracy {
 
 impl CollideAccuracy {
     /// The row of (`shape`, `mode`, `step_cells`), if it was measured.
-    pub fn row(&self, shape: StudyShape, mode: StudyMode, step_cells: Real) -> Option<&CollideAccuracyRow> {
+    pub fn row(&self, shape: StudyShape, mode: Mode, step_cells: Real) -> Option<&CollideAccuracyRow> {
         self.rows
             .iter()
             .find(|r| r.shape == shape && r.mode == mode && r.step_cells == step_cells)
@@ -606,8 +579,7 @@ impl Case {
                 let mut vel: Vec<Vector> = paths.paths.iter().map(|p| p.direction * config.speed).collect();
                 let mut hits = vec![0u32; pos.len()];
                 let particles = Particles::new(&mut pos, &mut vel).with_hits(&mut hits);
-                let report = mode
-                    .mode(config.max_bounces)
+                let report = study_mode(mode, config.max_bounces)
                     .resolve(&body, particles, dt)
                     .map_err(|e| HarnessError::Invalid {
                         context: format!("collide accuracy: {} with {}", self.shape.name(), mode.name()),
@@ -765,7 +737,7 @@ mod tests {
         let r = quick();
         let c = &r.config;
         assert_eq!(r.rows.len(), c.shapes.len() * c.steps_cells.len() * c.modes.len());
-        for row in r.rows.iter().filter(|r| r.mode == StudyMode::Predictive) {
+        for row in r.rows.iter().filter(|r| r.mode == Mode::Predictive) {
             assert_eq!(row.leaked, 0, "exact variant leaked: {row:?}");
             if row.shape.is_flat() {
                 assert!(
@@ -784,7 +756,7 @@ mod tests {
     fn baseline_leaks_through_the_membrane_at_long_steps() {
         let r = run(&CollideAccuracyConfig {
             shapes: vec![StudyShape::Membrane],
-            modes: vec![StudyMode::Penetration],
+            modes: vec![Mode::Penetration],
             steps_cells: vec![30.0, 100.0],
             ..CollideAccuracyConfig::quick()
         })

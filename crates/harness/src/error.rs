@@ -1,27 +1,12 @@
-//! Errors of the harness: every one names the file or input it is about.
+//! Errors of the studies: every one names the study, file or input it is about.
 
-use std::path::PathBuf;
-
-/// Why a study or a file operation failed.
+/// Why a study failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum HarnessError {
-    /// A file could not be read or written.
-    #[error("{}: {error}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error (part of the message, so not repeated as a cause).
-        error: std::io::Error,
-    },
-    /// A mesh or grid cache file was refused by `sdf-grid`.
-    #[error("{}: {error}", path.display())]
-    Sdf {
-        /// The file.
-        path: PathBuf,
-        /// What `sdf-grid` said (part of the message, so not repeated as a cause).
-        error: sdf_grid::SdfError,
-    },
+    /// A scene, body or file operation failed.
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
     /// Building a grid failed.
     #[error(transparent)]
     Grid(#[from] sdf_grid::SdfError),
@@ -31,30 +16,15 @@ pub enum HarnessError {
     /// The fluid solver refused a parameter or the run blew up.
     #[error(transparent)]
     Sph(#[from] sph_core::SphError),
-    /// A file whose name says neither OBJ nor STL.
-    #[error("{}: unknown mesh format (expected a .obj or .stl file)", .0.display())]
-    UnknownMeshFormat(PathBuf),
-    /// A JSON document that does not parse or does not match its schema.
-    #[error("{}:{line}:{column}: {message}", path.display())]
-    Json {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the fault.
-        line: usize,
-        /// 1-based column of the fault.
-        column: usize,
-        /// What is wrong.
-        message: String,
-    },
-    /// An input that parsed but makes no sense.
+    /// A study's configuration or result that makes no sense.
     #[error("{context}: {message}")]
     Invalid {
-        /// The file and field, or the argument.
+        /// The study and the item, e.g. `table 1, predictive at dt 0.01`.
         context: String,
         /// What is wrong.
         message: String,
     },
 }
 
-/// Harness-wide result alias.
+/// The crate's result alias.
 pub type Result<T, E = HarnessError> = std::result::Result<T, E>;

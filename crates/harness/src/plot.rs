@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::{HarnessError, Result};
-use crate::io::write_string;
+use scene::io::write_string;
 
 /// Width and height of the drawing (px).
 const SIZE: (u32, u32) = (800, 600);
@@ -78,7 +78,7 @@ pub fn line_plot_svg(path: &Path, spec: &PlotSpec, series: &[Series]) -> Result<
         context: path.display().to_string(),
         message: format!("cannot draw the plot: {e}"),
     })?;
-    write_string(path, &svg)
+    Ok(write_string(path, &svg)?)
 }
 
 type DrawResult = std::result::Result<(), DrawingAreaErrorKind<std::io::Error>>;
@@ -366,7 +366,10 @@ mod tests {
         let file = d.join("not-a-folder");
         std::fs::write(&file, "x").unwrap();
         let e = line_plot_svg(&file.join("plot.svg"), &spec(false), &[]).unwrap_err();
-        assert!(matches!(e, HarnessError::Io { .. }), "{e:?}");
+        assert!(
+            matches!(e, HarnessError::Scene(scene::SceneError::Io { .. })),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("not-a-folder"), "{e}");
     }
 

@@ -2,13 +2,13 @@
 //! surviving (staying in its box and settling below 1% mean compression) or ending in a
 //! detected, named blow-up.
 
+use scene::{Mode, SolverChoice};
 use sdf_grid::math::Real;
 use sph_core::{DfsphParams, Muller2003Params, SphError, TimeStep, WcsphParams};
 
-use crate::dam_break::{DamBreak, SolverChoice};
 use crate::error::Result;
-use crate::probe::ModeName;
 use crate::table::Table;
+use scene::dam_break::DamBreak;
 
 /// How far outside the container a particle may end a run and still count as inside,
 /// metres: the rounding of a push-out onto a wall (the penetration baseline leaves
@@ -108,18 +108,18 @@ pub struct StabilityStudy {
 /// # Errors
 /// A scene that cannot be built (a blow-up is a result, not an error).
 pub fn run_one(config: &StabilityConfig, solver: SolverChoice, dt: Real) -> Result<StabilityRun> {
-    run_one_with_mode(config, solver, ModeName::Predictive, dt)
+    run_one_with_mode(config, solver, Mode::Predictive, dt)
 }
 
 /// Runs one solver at one step with the container's walls resolved by `mode` (the study
-/// itself uses [`ModeName::Predictive`]; [`crate::studies::stability_modes`] the others).
+/// itself uses [`Mode::Predictive`]; [`crate::studies::stability_modes`] the others).
 ///
 /// # Errors
 /// As [`run_one`].
 pub fn run_one_with_mode(
     config: &StabilityConfig,
     solver: SolverChoice,
-    mode: ModeName,
+    mode: Mode,
     dt: Real,
 ) -> Result<StabilityRun> {
     let scene = DamBreak {

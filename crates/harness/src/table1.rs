@@ -19,7 +19,13 @@ pub const PAPER_ERROR_BASELINE: [Real; 6] = [1.887972, 1.395908, 0.392411, 0.146
 /// The paper's printed errors |A - C| (its predictive method) per time step.
 pub const PAPER_ERROR_PREDICTIVE: [Real; 6] = [0.000695, 0.000695, 0.000695, 0.000695, 0.000695, 0.0];
 
-/// The reconstructed setup (see the paper digest): what every row shares.
+/// What every row shares: the setup reconstructed from the paper's text (Kim, Shin, Lim
+/// and Kim, *Interaction of Fluid and Thin Shell Structure with Signed Distance Fields*).
+///
+/// The start position, velocity and surface are those the paper's exact column A implies
+/// (a particle reflected elastically off the plane y = 4); the grid, the baseline's
+/// contact offset and the membrane's thickness are not given in the paper and are chosen
+/// here, as each field says.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Setup {
     /// The surface: the plane y = `surface_y`, normal +y, solid below.

@@ -1,11 +1,12 @@
 //! Runs a dam break and prints its state every tenth of a simulated second.
 //!
-//! `cargo run --release -p harness --example dam_break -- [N] [muller2003|wcsph|dfsph|dfsph-cg] [DT] [SECONDS] [TOLERANCE]`
+//! `cargo run --release -p scene --example dam_break -- [N] [muller2003|wcsph|dfsph|dfsph-cg] [DT] [SECONDS] [TOLERANCE]`
 //! runs an N³ block (default 15) of particles of radius 0.02 m in a 1.6 m x 1.6 m x 1 m box
 //! (`dfsph-cg`: DFSPH with conjugate-gradient pressure solves; TOLERANCE: its density
 //! tolerance, default 1e-3).
 
-use harness::dam_break::{DamBreak, SolverChoice};
+use scene::SolverChoice;
+use scene::dam_break::DamBreak;
 use sph_core::{Muller2003Params, StepTimings, TimeStep, Vector, WcsphParams};
 
 fn main() -> anyhow::Result<()> {

@@ -8,7 +8,7 @@ use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, GridSpec, SdfGrid, Shape};
 
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError as HarnessError};
 
 /// A finite number of metres, zero or more.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -462,6 +462,18 @@ fn analytic(desc: &ShapeDesc) -> sdf_grid::Result<Shape> {
     };
     s.validate()?;
     Ok(s)
+}
+
+impl LoadedBody {
+    /// The fluid wall this body stands for: its grid and contact parameters.
+    pub fn wall(&self) -> fluid_walls::Wall {
+        fluid_walls::Wall {
+            grid: self.grid.clone(),
+            thickness: self.desc.thickness.0,
+            restitution: self.desc.restitution.0,
+            friction: self.desc.friction.0,
+        }
+    }
 }
 
 #[cfg(test)]

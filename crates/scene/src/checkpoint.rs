@@ -12,7 +12,7 @@ use std::path::Path;
 
 use sph_core::{Point, Real, Snapshot, Vector};
 
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError};
 
 const MAGIC: &[u8; 14] = b"THINWALL-CKPT\n";
 const VERSION: u32 = 1;
@@ -36,7 +36,7 @@ struct Header<S> {
 /// Writes `snapshot` and the runner's `run` state to `path`, atomically.
 ///
 /// # Errors
-/// [`HarnessError::Io`] naming the file.
+/// [`SceneError::Io`] naming the file.
 pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> Result<()> {
     let header = Header {
         time: snapshot.time,
@@ -49,7 +49,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
         hold: snapshot.hold,
         run,
     };
-    let json = serde_json::to_vec(&header).map_err(|e| HarnessError::Invalid {
+    let json = serde_json::to_vec(&header).map_err(|e| SceneError::Invalid {
         context: path.display().to_string(),
         message: format!("cannot encode the checkpoint header: {e}"),
     })?;
@@ -83,7 +83,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
     let crc = crc32fast::hash(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     crate::io::write_atomic(path, |w| {
-        w.write_all(&b).map_err(|error| HarnessError::Io {
+        w.write_all(&b).map_err(|error| SceneError::Io {
             path: path.to_path_buf(),
             error,
         })
@@ -93,14 +93,14 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
 /// Reads a checkpoint written by [`write()`].
 ///
 /// # Errors
-/// [`HarnessError::Io`] for an unreadable file; [`HarnessError::Invalid`] naming the file
+/// [`SceneError::Io`] for an unreadable file; [`SceneError::Invalid`] naming the file
 /// for one that is not a checkpoint, is of another version, truncated or corrupt.
 pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)> {
-    let bytes = std::fs::read(path).map_err(|error| HarnessError::Io {
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Io {
         path: path.to_path_buf(),
         error,
     })?;
-    let bad = |message: String| HarnessError::Invalid {
+    let bad = |message: String| SceneError::Invalid {
         context: path.display().to_string(),
         message,
     };
@@ -263,6 +263,6 @@ mod tests {
             assert!(e.contains("c.bin"), "{what}: {e}");
         }
         let e = read::<()>(&dir("damaged").join("missing.bin")).unwrap_err();
-        assert!(matches!(e, HarnessError::Io { .. }), "{e}");
+        assert!(matches!(e, SceneError::Io { .. }), "{e}");
     }
 }

@@ -1,52 +1,15 @@
 //! The dam break: a block of fluid released in the corner of a closed box, the scene the
 //! stability tests, the solver benchmarks and the comparison with SPlisHSPlasH share.
 
+use fluid_walls::{SdfWalls, Wall};
 use sdf_grid::generate::sample_shape;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{GridSpec, Shape};
-use sph_core::{
-    Bounds, Dfsph, DfsphParams, FluidParams, Limits, Muller2003, Muller2003Params, Simulation,
-    SimulationConfig, Solver, TimeStep, Wcsph, WcsphParams,
-};
+use sph_core::{Bounds, FluidParams, Limits, Simulation, SimulationConfig, TimeStep, WcsphParams};
 
-use crate::error::{HarnessError, Result};
-use crate::probe::ModeName;
-use crate::walls::{SdfWalls, Wall};
-
-/// A solver and its parameters, chosen by name in scenes.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "name", rename_all = "snake_case", deny_unknown_fields)]
-pub enum SolverChoice {
-    /// The paper's model.
-    Muller2003(Muller2003Params),
-    /// Weakly compressible SPH.
-    Wcsph(WcsphParams),
-    /// Divergence-free SPH.
-    Dfsph(DfsphParams),
-}
-
-impl SolverChoice {
-    /// The solver's name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Muller2003(_) => "muller2003",
-            Self::Wcsph(_) => "wcsph",
-            Self::Dfsph(_) => "dfsph",
-        }
-    }
-
-    /// Builds the solver.
-    ///
-    /// # Errors
-    /// A parameter the solver refuses.
-    pub fn build(&self) -> Result<Box<dyn Solver>> {
-        Ok(match self {
-            Self::Muller2003(p) => Box::new(Muller2003::new(*p)?),
-            Self::Wcsph(p) => Box::new(Wcsph::new(*p)?),
-            Self::Dfsph(p) => Box::new(Dfsph::new(*p)?),
-        })
-    }
-}
+use crate::error::{Result, SceneError};
+use crate::mode::Mode;
+use crate::solver::SolverChoice;
 
 /// A dam break, SPlisHSPlasH's particle layout: a block of `block[k]` particles per axis
 /// at `spacing`, in the low corner of a box container from the origin to `container`.
@@ -63,7 +26,7 @@ pub struct DamBreak {
     /// The step policy.
     pub time_step: TimeStep,
     /// The collision mode against the container.
-    pub mode: ModeName,
+    pub mode: Mode,
     /// The container grid's cell size, metres.
     pub cell_size: Real,
     /// Blow-up bounds.
@@ -88,7 +51,7 @@ impl DamBreak {
             container: Vector::new(4.0, 3.0, 1.6),
             solver: SolverChoice::Wcsph(WcsphParams::default()),
             time_step: TimeStep::Fixed(5e-4),
-            mode: ModeName::Predictive,
+            mode: Mode::Predictive,
             cell_size: 0.04,
             limits: Limits::default(),
             restitution: 0.0,
@@ -129,7 +92,7 @@ impl DamBreak {
         ) * s;
         let far = self.block_origin.coords + extent;
         if (0..3).any(|k| self.block_origin[k] < 0.0 || far[k] > self.container[k]) {
-            return Err(HarnessError::Invalid {
+            return Err(SceneError::Invalid {
                 context: "dam break".into(),
                 message: format!(
                     "a block of {extent:?} m does not fit the container {:?} m",
@@ -169,7 +132,7 @@ impl DamBreak {
             });
         }
         list.extend(extra);
-        let walls = SdfWalls::new(list, self.mode.mode())?;
+        let walls = SdfWalls::new(list, self.mode.build())?;
         let domain = Bounds::new(
             Point::from(field_box.min.coords),
             Point::from(field_box.max.coords),

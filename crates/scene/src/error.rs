@@ -1,11 +1,11 @@
-//! Errors of the harness: every one names the file or input it is about.
+//! Errors of scenes, bodies and their files: every one names the file or input it is about.
 
 use std::path::PathBuf;
 
-/// Why a study or a file operation failed.
+/// Why a scene, a body or a file operation failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum HarnessError {
+pub enum SceneError {
     /// A file could not be read or written.
     #[error("{}: {error}", path.display())]
     Io {
@@ -56,5 +56,5 @@ pub enum HarnessError {
     },
 }
 
-/// Harness-wide result alias.
-pub type Result<T, E = HarnessError> = std::result::Result<T, E>;
+/// The crate's result alias.
+pub type Result<T, E = SceneError> = std::result::Result<T, E>;

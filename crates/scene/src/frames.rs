@@ -31,7 +31,7 @@ use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataSet, FieldArray, PolyDataPiece, Version, VertexNumbers, Vtk,
 };
 
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError};
 use crate::io::write_atomic;
 
 /// Which files a frame is written as.
@@ -80,7 +80,7 @@ impl FrameData<'_> {
         ];
         for (name, len) in lengths {
             if len != n {
-                return Err(HarnessError::Invalid {
+                return Err(SceneError::Invalid {
                     context: context.display().to_string(),
                     message: format!(
                         "frame data has {n} positions but {len} {name}: every particle needs one of each"
@@ -103,8 +103,8 @@ pub fn frame_file_name(index: usize, format: FrameFormat) -> String {
 ///
 /// `dir` is created if it is missing. Each file is written atomically (a temporary file
 /// renamed into place). Slices of different lengths are refused with
-/// [`HarnessError::Invalid`] before anything is written; a folder that cannot be created
-/// or written gives [`HarnessError::Io`] naming it.
+/// [`SceneError::Invalid`] before anything is written; a folder that cannot be created
+/// or written gives [`SceneError::Io`] naming it.
 pub fn write_frame(
     dir: &Path,
     index: usize,
@@ -127,8 +127,8 @@ pub fn write_frame(
     Ok(written.into_iter().map(|(_, p)| p).collect())
 }
 
-fn io_error(path: &Path, error: std::io::Error) -> HarnessError {
-    HarnessError::Io {
+fn io_error(path: &Path, error: std::io::Error) -> SceneError {
+    SceneError::Io {
         path: path.to_path_buf(),
         error,
     }
@@ -144,7 +144,7 @@ fn f32_triples<'a, T: 'a>(items: &'a [T], get: impl Fn(&T) -> [f64; 3]) -> Vec<f
 
 fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
     let n = data.positions.len();
-    let count = u32::try_from(n).map_err(|_| HarnessError::Invalid {
+    let count = u32::try_from(n).map_err(|_| SceneError::Invalid {
         context: path.display().to_string(),
         message: format!("{n} particles are more than a VTK file can index"),
     })?;
@@ -187,7 +187,7 @@ fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
     // Encoded in memory first, so an I/O failure keeps its `std::io::Error` (vtkio's own
     // error would only say which section failed).
     let mut bytes = Vec::new();
-    vtk.write_legacy(&mut bytes).map_err(|e| HarnessError::Invalid {
+    vtk.write_legacy(&mut bytes).map_err(|e| SceneError::Invalid {
         context: path.display().to_string(),
         message: format!("cannot encode VTK: {e}"),
     })?;
@@ -463,7 +463,7 @@ mod tests {
         let below = file.join("frames");
         for format in [FrameFormat::Vtk, FrameFormat::Ply] {
             let e = write_frame(&below, 1, &owned.frame(0.5), &[format]).unwrap_err();
-            assert!(matches!(e, HarnessError::Io { .. }), "{e:?}");
+            assert!(matches!(e, SceneError::Io { .. }), "{e:?}");
             assert!(e.to_string().contains("not-a-folder"), "{e}");
         }
     }
@@ -477,7 +477,7 @@ mod tests {
             ..owned.frame(0.0)
         };
         let e = write_frame(&d, 0, &frame, &[FrameFormat::Vtk, FrameFormat::Ply]).unwrap_err();
-        assert!(matches!(e, HarnessError::Invalid { .. }), "{e:?}");
+        assert!(matches!(e, SceneError::Invalid { .. }), "{e:?}");
         let message = e.to_string();
         assert!(message.contains("3 positions but 2 densities"), "{message}");
         assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "nothing is written");

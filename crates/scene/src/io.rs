@@ -6,17 +6,17 @@ use std::path::{Path, PathBuf};
 
 use sdf_grid::{SdfGrid, TriMesh, cache};
 
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError};
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> HarnessError + '_ {
-    move |error| HarnessError::Io {
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SceneError + '_ {
+    move |error| SceneError::Io {
         path: path.to_path_buf(),
         error,
     }
 }
 
-fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> HarnessError + '_ {
-    move |error| HarnessError::Sdf {
+fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> SceneError + '_ {
+    move |error| SceneError::Sdf {
         path: path.to_path_buf(),
         error,
     }
@@ -33,7 +33,7 @@ pub fn load_mesh(path: &Path) -> Result<TriMesh> {
     match ext.as_deref() {
         Some("obj") => TriMesh::read_obj(reader).map_err(sdf_err(path)),
         Some("stl") => TriMesh::read_stl(reader).map_err(sdf_err(path)),
-        _ => Err(HarnessError::UnknownMeshFormat(path.to_path_buf())),
+        _ => Err(SceneError::UnknownMeshFormat(path.to_path_buf())),
     }
 }
 
@@ -62,7 +62,7 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()
         let file = File::create(&tmp).map_err(io_err(&tmp))?;
         let mut w = BufWriter::new(file);
         write(&mut w)?;
-        let file = w.into_inner().map_err(|e| HarnessError::Io {
+        let file = w.into_inner().map_err(|e| SceneError::Io {
             path: tmp.clone(),
             error: e.into_error(),
         })?;
@@ -82,7 +82,7 @@ pub fn write_string(path: &Path, text: &str) -> Result<()> {
 
 /// Writes a value as pretty JSON atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| HarnessError::Invalid {
+    let text = serde_json::to_string_pretty(value).map_err(|e| SceneError::Invalid {
         context: path.display().to_string(),
         message: format!("cannot encode JSON: {e}"),
     })?;
@@ -113,7 +113,7 @@ mod tests {
         write_string(&p, "old").unwrap();
         let r = write_atomic(&p, |w| {
             w.write_all(b"half").unwrap();
-            Err(HarnessError::Invalid {
+            Err(SceneError::Invalid {
                 context: "test".into(),
                 message: "stop".into(),
             })
@@ -138,7 +138,7 @@ mod tests {
         assert!(e.contains("bad.stl") && e.contains("STL"), "{e}");
         let txt = d.join("mesh.ply");
         std::fs::write(&txt, b"ply").unwrap();
-        assert!(matches!(load_mesh(&txt), Err(HarnessError::UnknownMeshFormat(_))));
+        assert!(matches!(load_mesh(&txt), Err(SceneError::UnknownMeshFormat(_))));
         let cache = d.join("grid.bin");
         std::fs::write(&cache, b"TWSDFGRD\x01\x00\x00\x00").unwrap();
         let e = load_grid(&cache).unwrap_err().to_string();

@@ -95,7 +95,7 @@ use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, SdfGrid, Shape};
 
 use crate::body::{LoadedBody, ShapeDesc, ShapeKind, Vec3};
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError as HarnessError};
 
 /// Resolution of the marched tests, in cell sizes: a level within this distance along the
 /// segment counts as reached.

@@ -5,48 +5,11 @@
 use std::path::Path;
 
 use collide_core::math::{Point, Real, Vector};
-use collide_core::{Body, CollisionMode, Particles, PassReport};
-use collide_penetration::Penetration;
-use collide_predictive::{Predictive, Variant};
+use collide_core::{Body, Particles, PassReport};
 
 use crate::body::LoadedBody;
-use crate::error::{HarnessError, Result};
-
-/// The collision modes by their command-line names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ModeName {
-    /// The exact time-of-impact variant (the default).
-    Predictive,
-    /// The paper's eqs. (4)-(7) as printed.
-    PredictivePaper,
-    /// The push-out baseline, eq. (3).
-    Penetration,
-}
-
-impl std::str::FromStr for ModeName {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "predictive" => Ok(Self::Predictive),
-            "predictive-paper" => Ok(Self::PredictivePaper),
-            "penetration" => Ok(Self::Penetration),
-            _ => Err(format!(
-                "unknown mode `{s}` (expected predictive, predictive-paper or penetration)"
-            )),
-        }
-    }
-}
-
-impl ModeName {
-    /// The mode itself.
-    pub fn mode(self) -> Box<dyn CollisionMode> {
-        match self {
-            Self::Predictive => Box::new(Predictive::variant(Variant::Exact)),
-            Self::PredictivePaper => Box::new(Predictive::variant(Variant::Paper)),
-            Self::Penetration => Box::new(Penetration::default()),
-        }
-    }
-}
+use crate::error::{Result, SceneError};
+use crate::mode::Mode;
 
 /// Particles read from `IN.csv`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -62,7 +25,7 @@ const IN_HEADER: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
 /// Parses `x,y,z,vx,vy,vz` rows; `source` names the file in errors, which give the line
 /// and the field.
 pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
-    let fault = |line: usize, message: String| HarnessError::Invalid {
+    let fault = |line: usize, message: String| SceneError::Invalid {
         context: format!("{}:{line}", source.display()),
         message,
     };
@@ -108,7 +71,7 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
 /// One step of `dt` seconds for every particle against `body`; returns the hit counts.
 pub fn collide(
     body: &LoadedBody,
-    mode: ModeName,
+    mode: Mode,
     dt: Real,
     particles: &mut ParticleTable,
 ) -> Result<(Vec<u32>, PassReport)> {
@@ -119,13 +82,13 @@ pub fn collide(
         .with_friction(d.friction.0);
     let mut hits = vec![0u32; particles.positions.len()];
     let report = mode
-        .mode()
+        .build()
         .resolve(
             &b,
             Particles::new(&mut particles.positions, &mut particles.velocities).with_hits(&mut hits),
             dt,
         )
-        .map_err(|e| HarnessError::Invalid {
+        .map_err(|e| SceneError::Invalid {
             context: "collision step".into(),
             message: e.to_string(),
         })?;
@@ -135,7 +98,7 @@ pub fn collide(
 /// Writes `x,y,z,vx,vy,vz,hit` rows in input order, atomically.
 pub fn write_particles(path: &Path, particles: &ParticleTable, hits: &[u32]) -> Result<()> {
     crate::io::write_atomic(path, |w| {
-        let io = |error| HarnessError::Io {
+        let io = |error| SceneError::Io {
             path: path.to_path_buf(),
             error,
         };
@@ -178,6 +141,5 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("6 fields"), "{e}");
-        assert!("bogus".parse::<ModeName>().is_err());
     }
 }

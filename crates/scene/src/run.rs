@@ -11,10 +11,10 @@ use std::time::Instant;
 
 use sph_core::{BoundaryReport, Real, Simulation, StepTimings};
 
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError};
 use crate::frames::{FrameData, FrameFormat, write_frame};
 use crate::leaks::{LeakCounter, LeakOptions};
-use crate::scene::LoadedScene;
+use crate::spec::LoadedScene;
 
 /// Files of a run directory.
 pub const SCENE_FILE: &str = "scene.json";
@@ -183,7 +183,7 @@ struct RunState {
 /// Runs `scene` into `out`, calling `observe` after every step.
 ///
 /// # Errors
-/// [`HarnessError::Invalid`] when `out` holds an earlier run and `options.overwrite` is
+/// [`SceneError::Invalid`] when `out` holds an earlier run and `options.overwrite` is
 /// off; any error of the scene, the solver or the files. When a step fails, the frames and
 /// the checkpoint so far stay, and `summary.json` records the failure before it returns.
 pub fn run(
@@ -194,7 +194,7 @@ pub fn run(
 ) -> Result<Summary> {
     prepare_dir(out, options.overwrite)?;
     crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
-    let base = std::path::absolute(&scene.base).map_err(|error| HarnessError::Io {
+    let base = std::path::absolute(&scene.base).map_err(|error| SceneError::Io {
         path: scene.base.clone(),
         error,
     })?;
@@ -229,18 +229,18 @@ pub fn run(
 /// Continues the run in `out` from its checkpoint.
 ///
 /// # Errors
-/// [`HarnessError::Io`] when `out` has no checkpoint or scene; [`HarnessError::Invalid`]
+/// [`SceneError::Io`] when `out` has no checkpoint or scene; [`SceneError::Invalid`]
 /// for a checkpoint that does not belong to the scene beside it; otherwise as [`run`].
 pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<Summary> {
     let scene_path = out.join(SCENE_FILE);
-    let text = std::fs::read_to_string(&scene_path).map_err(|error| HarnessError::Io {
+    let text = std::fs::read_to_string(&scene_path).map_err(|error| SceneError::Io {
         path: scene_path.clone(),
         error,
     })?;
     let checkpoint_path = out.join(CHECKPOINT_FILE);
     let (snapshot, mut state): (_, RunState) = crate::checkpoint::read(&checkpoint_path)?;
     if crc32fast::hash(text.as_bytes()) != state.scene_crc {
-        return Err(HarnessError::Invalid {
+        return Err(SceneError::Invalid {
             context: scene_path.display().to_string(),
             message: format!(
                 "the scene changed since {} was written; start a new run instead",
@@ -251,7 +251,7 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
     let scene = LoadedScene::from_text(text, &scene_path, &state.base.clone())?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
-    sim.restore(snapshot).map_err(|e| HarnessError::Invalid {
+    sim.restore(snapshot).map_err(|e| SceneError::Invalid {
         context: checkpoint_path.display().to_string(),
         message: e.to_string(),
     })?;
@@ -270,11 +270,11 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
 
 /// Refuses (or clears, with `overwrite`) a directory that holds an earlier run.
 fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|error| HarnessError::Io {
+    std::fs::create_dir_all(out).map_err(|error| SceneError::Io {
         path: out.to_path_buf(),
         error,
     })?;
-    let entries = std::fs::read_dir(out).map_err(|error| HarnessError::Io {
+    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
         path: out.to_path_buf(),
         error,
     })?;
@@ -290,7 +290,7 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
         return Ok(());
     }
     if !overwrite {
-        return Err(HarnessError::Invalid {
+        return Err(SceneError::Invalid {
             context: out.display().to_string(),
             message:
                 "holds an earlier run; resume it with --resume, choose another --out, or pass --overwrite"
@@ -298,7 +298,7 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
         });
     }
     for p in ours {
-        std::fs::remove_file(&p).map_err(|error| HarnessError::Io { path: p, error })?;
+        std::fs::remove_file(&p).map_err(|error| SceneError::Io { path: p, error })?;
     }
     Ok(())
 }

@@ -25,17 +25,17 @@
 
 use std::path::{Path, PathBuf};
 
+use fluid_walls::{SdfWalls, Wall};
 use sph_core::{
     Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep, Vector,
 };
 
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
-use crate::dam_break::SolverChoice;
-use crate::error::{HarnessError, Result};
+use crate::error::{Result, SceneError as HarnessError};
 use crate::frames::FrameFormat;
 use crate::locate::locate;
-use crate::probe::ModeName;
-use crate::walls::{SdfWalls, Wall};
+use crate::mode::Mode;
+use crate::solver::SolverChoice;
 
 /// Bytes a particle costs over a run, all arrays together (fluid state, neighbour lists,
 /// solver and wall scratch, frame buffers): measured peak resident memory of DFSPH dam
@@ -71,7 +71,7 @@ pub struct Scene {
     pub duration: Positive,
     /// How particles meet bodies.
     #[serde(default)]
-    pub collision: CollisionChoice,
+    pub collision: Mode,
     /// Where particles live, metres; particles that leave it are removed and counted.
     pub domain: BoxDesc,
     /// Blocks of fluid at rest spacing.
@@ -122,39 +122,6 @@ pub struct CflDesc {
     pub min: Positive,
     /// The largest step, seconds.
     pub max: Positive,
-}
-
-/// The collision mode, by the names `thinwall collide` takes.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CollisionChoice {
-    /// The exact predictive mode (the default).
-    #[default]
-    Predictive,
-    /// The paper's equations as printed.
-    PredictivePaper,
-    /// The penetration baseline.
-    Penetration,
-}
-
-impl CollisionChoice {
-    /// The mode.
-    pub fn mode(self) -> ModeName {
-        match self {
-            Self::Predictive => ModeName::Predictive,
-            Self::PredictivePaper => ModeName::PredictivePaper,
-            Self::Penetration => ModeName::Penetration,
-        }
-    }
-
-    /// The name scenes use.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Predictive => "predictive",
-            Self::PredictivePaper => "predictive-paper",
-            Self::Penetration => "penetration",
-        }
-    }
 }
 
 /// A block of fluid.
@@ -534,8 +501,8 @@ impl LoadedScene {
     /// A parameter `sph-core` or `collide-core` refuses (named with the scene file).
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
-        let walls: Vec<Wall> = self.bodies.iter().cloned().map(Wall::from).collect();
-        let walls = SdfWalls::new(walls, sc.collision.mode().mode()).map_err(|e| HarnessError::Invalid {
+        let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
+        let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| HarnessError::Invalid {
             context: format!("{}: bodies", self.source.display()),
             message: e.to_string(),
         })?;
@@ -561,7 +528,7 @@ impl LoadedScene {
     /// # Errors
     /// [`HarnessError::Invalid`] for a step that is not positive and finite, or that would
     /// take more than [`MAX_STEPS`] steps over the duration.
-    pub fn with_step_and_mode(&self, dt: Real, mode: CollisionChoice) -> Result<Self> {
+    pub fn with_step_and_mode(&self, dt: Real, mode: Mode) -> Result<Self> {
         let invalid = |message: String| HarnessError::Invalid {
             context: format!("{}: time_step.fixed", self.source.display()),
             message,
@@ -680,7 +647,7 @@ mod tests {
         let sim = s.build().unwrap();
         assert_eq!(sim.fluid().len(), 1000);
         assert_eq!(sim.solver_name(), "dfsph");
-        assert_eq!(s.scene.collision, CollisionChoice::Predictive);
+        assert_eq!(s.scene.collision, Mode::Predictive);
     }
 
     fn fault_of(from: &str, to: &str) -> String {
@@ -780,11 +747,9 @@ mod tests {
     #[test]
     fn a_study_variant_changes_step_mode_and_output_only() {
         let s = load(GOOD).unwrap();
-        let v = s
-            .with_step_and_mode(0.0025, CollisionChoice::Penetration)
-            .unwrap();
+        let v = s.with_step_and_mode(0.0025, Mode::Penetration).unwrap();
         assert_eq!(v.scene.time_step, TimeStepDesc::Fixed(Positive(0.0025)));
-        assert_eq!(v.scene.collision, CollisionChoice::Penetration);
+        assert_eq!(v.scene.collision, Mode::Penetration);
         assert!(v.scene.output.formats.is_empty() && !v.scene.output.checkpoint);
         assert_eq!(v.scene.fluid, s.scene.fluid);
         assert_eq!(v.scene.bodies, s.scene.bodies);
@@ -792,7 +757,7 @@ mod tests {
         assert_eq!(back.scene, v.scene, "the text is the variant");
         for bad in [0.0, -1.0, Real::NAN, 1e-12] {
             let e = s
-                .with_step_and_mode(bad, CollisionChoice::Predictive)
+                .with_step_and_mode(bad, Mode::Predictive)
                 .unwrap_err()
                 .to_string();
             assert!(e.contains("time_step.fixed"), "{e}");

@@ -3,7 +3,7 @@
 //!
 //! ```
 //! let out = std::env::temp_dir().join("thinwall-doc-table1");
-//! let outcome = thinwall::run(["thinwall", "table1", "--out", out.to_str().unwrap()])?;
+//! let outcome = thinwall::run(["thinwall", "study", "table1", "--out", out.to_str().unwrap()])?;
 //! assert_eq!(outcome, thinwall::Outcome::Done);
 //! assert!(out.join("table1.json").exists());
 //! assert!(thinwall::run(["thinwall", "collide", "--dt", "-1"]).is_err());
@@ -15,14 +15,8 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
-use harness::collide_accuracy::{self, CollideAccuracyConfig};
-use harness::probe::{self, ModeName};
-use harness::sdf_accuracy::{self, SdfAccuracyConfig};
-use harness::stability::{self, StabilityConfig};
-use harness::studies::cost_accuracy::{self, CostAccuracyConfig};
-use harness::studies::leakage::{self, LeakageConfig};
-use harness::studies::stability_modes::{self, StabilityModesConfig};
-use harness::table1;
+use harness::study::{self, StudyEntry, StudyEnv};
+use scene::{Mode, probe};
 
 /// Particle fluids against thin walls stored as signed distance fields.
 #[derive(Parser)]
@@ -41,7 +35,7 @@ enum Command {
         body: PathBuf,
         /// Collision mode: predictive, predictive-paper or penetration.
         #[arg(long, default_value = "predictive")]
-        mode: ModeName,
+        mode: Mode,
         /// Time step, seconds.
         #[arg(long)]
         dt: f64,
@@ -70,78 +64,33 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Reproduce the paper's Table 1 (and its membrane variant): table1.{json,csv,md}.
-    Table1 {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-    },
-    /// Error against time step per shape and collision mode, against analytic reflections:
-    /// collide_accuracy.{json,md} and a plot per shape, collide_accuracy_<shape>.svg.
-    CollideAccuracy {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// A small size that runs in seconds.
-        #[arg(long)]
-        quick: bool,
-    },
-    /// The largest stable step per solver on a dam break, and what fails beyond it:
-    /// stability.{json,md}.
-    Stability {
+    /// Runs a study and writes its results (`STEM.json`, `STEM.md` and its plots or
+    /// tables); `--list` names every study.
+    Study {
+        /// The study's name, e.g. `table1` or `collide-accuracy` (see `--list`).
+        #[arg(required_unless_present = "list", value_parser = study_name)]
+        name: Option<&'static StudyEntry>,
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// A small size that runs in seconds.
         #[arg(long)]
         quick: bool,
-    },
-    /// Leaks against the time step per collision mode, for the pipe onto a membrane and
-    /// the cup: leakage.{json,md} and leakage_<scene>.svg.
-    Leakage {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// A small size that runs in seconds.
-        #[arg(long)]
-        quick: bool,
-        /// The directory of the scene files.
+        /// The directory of the scene files, for the studies that run scenes.
         #[arg(long, default_value = "scenes")]
         scenes: PathBuf,
+        /// Print every study, one a line: name, result stem, the document that quotes it
+        /// and what it measures, separated by tabs.
+        #[arg(long, conflicts_with = "name")]
+        list: bool,
     },
-    /// Wall time against accuracy per collision mode on the pipe onto a membrane, against
-    /// a fine-step reference: cost_accuracy.{json,md,svg} and cost_accuracy_leaks.svg.
-    CostAccuracy {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// A small size that runs in seconds.
-        #[arg(long)]
-        quick: bool,
-        /// The directory of the scene files.
-        #[arg(long, default_value = "scenes")]
-        scenes: PathBuf,
-    },
-    /// The largest stable step per solver and collision mode on a dam break, and what
-    /// fails beyond it: stability_modes.{json,md}.
-    StabilityModes {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// A small size that runs in seconds.
-        #[arg(long)]
-        quick: bool,
-    },
-    /// Measure the accuracy of generated distance fields (analytic shapes, an icosphere
-    /// against the true sphere, normals) and write sdf_accuracy.{json,md}.
-    SdfAccuracy {
-        /// Output directory.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// A small size that runs in seconds.
-        #[arg(long)]
-        quick: bool,
-    },
+}
+
+fn study_name(name: &str) -> Result<&'static StudyEntry, String> {
+    study::find(name).ok_or_else(|| {
+        let known: Vec<&str> = study::STUDIES.iter().map(|s| s.name).collect();
+        format!("unknown study `{name}` (expected one of {})", known.join(", "))
+    })
 }
 
 /// What a run asks of the process: print help or version text and exit 0, or nothing.
@@ -178,7 +127,7 @@ where
             if !(dt.is_finite() && dt > 0.0) {
                 bail!("--dt must be a positive number of seconds, got {dt}");
             }
-            let loaded = harness::body::load_body(&body)?;
+            let loaded = scene::body::load_body(&body)?;
             let text = std::fs::read_to_string(&input).with_context(|| format!("{}", input.display()))?;
             let mut particles = probe::parse_particles(&text, &input)?;
             let (hits, report) = probe::collide(&loaded, mode, dt, &mut particles)?;
@@ -201,7 +150,7 @@ where
             quiet,
         } => {
             let bar = progress_bar(quiet);
-            let mut observe = |p: &harness::run::Progress| {
+            let mut observe = |p: &scene::run::Progress| {
                 bar.set_length((p.duration * 1000.0).round() as u64);
                 bar.set_position((p.time * 1000.0).round() as u64);
                 let rate = if p.wall_seconds > 0.0 {
@@ -213,21 +162,21 @@ where
                     "t {:.3}/{:.3} s, {} steps ({rate:.0}/s), {} particles, {} frames, {} leaked",
                     p.time, p.duration, p.steps, p.particles, p.frames, p.leaked
                 ));
-                harness::run::Flow::Continue
+                scene::run::Flow::Continue
             };
             let (summary, dir) = match resume {
-                Some(dir) => (harness::run::resume(&dir, &mut observe), dir),
+                Some(dir) => (scene::run::resume(&dir, &mut observe), dir),
                 None => {
                     let loaded = match &scene {
-                        Some(path) => harness::scene::LoadedScene::load(path)?,
-                        None => harness::scene::LoadedScene::from_text(
+                        Some(path) => scene::spec::LoadedScene::load(path)?,
+                        None => scene::spec::LoadedScene::from_text(
                             BUILT_IN_SCENE.to_string(),
                             std::path::Path::new("scenes/pipe_membrane.json (built in)"),
                             std::path::Path::new("."),
                         )?,
                     };
-                    let options = harness::run::RunOptions { overwrite };
-                    (harness::run::run(&loaded, &out, options, &mut observe), out)
+                    let options = scene::run::RunOptions { overwrite };
+                    (scene::run::run(&loaded, &out, options, &mut observe), out)
                 }
             };
             bar.finish_and_clear();
@@ -250,75 +199,39 @@ where
                 dir.display()
             );
         }
-        Command::Table1 { out } => {
-            let t = table1::run(&table1::Setup::default()).context("table 1")?;
-            harness::io::write_string(&out.join("table1.csv"), &t.to_csv())?;
-            write_study(&out, "table1", &t, &t.to_markdown())?;
-        }
-        Command::CollideAccuracy { out, quick } => {
-            let config = if quick {
-                CollideAccuracyConfig::quick()
-            } else {
-                CollideAccuracyConfig::default()
-            };
-            let study = collide_accuracy::run(&config).context("collision accuracy study")?;
-            write_study(&out, "collide_accuracy", &study, &study.to_markdown())?;
-            report_plots(&study.write_plots(&out)?);
-        }
-        Command::Stability { out, quick } => {
-            let config = if quick {
-                StabilityConfig::quick()
-            } else {
-                StabilityConfig::default()
-            };
-            let study = stability::run(&config).context("stability study")?;
-            write_study(&out, "stability", &study, &study.to_markdown())?;
-        }
-        Command::Leakage { out, quick, scenes } => {
-            let config = if quick {
-                LeakageConfig::quick()
-            } else {
-                LeakageConfig::default()
-            };
-            let study = leakage::run(&config.with_scenes_dir(scenes)).context("leakage study")?;
-            write_study(&out, "leakage", &study, &study.to_markdown())?;
-            report_plots(&study.write_plots(&out)?);
-        }
-        Command::CostAccuracy { out, quick, scenes } => {
-            let config = if quick {
-                CostAccuracyConfig::quick()
-            } else {
-                CostAccuracyConfig::default()
-            };
-            let study = cost_accuracy::run(&config.with_scenes_dir(scenes)).context("cost-accuracy study")?;
-            write_study(&out, "cost_accuracy", &study, &study.to_markdown())?;
-            report_plots(&study.write_plots(&out)?);
-        }
-        Command::StabilityModes { out, quick } => {
-            let config = if quick {
-                StabilityModesConfig::quick()
-            } else {
-                StabilityModesConfig::default()
-            };
-            let study = stability_modes::run(&config).context("stability-modes study")?;
-            write_study(&out, "stability_modes", &study, &study.to_markdown())?;
-        }
-        Command::SdfAccuracy { out, quick } => {
-            let config = if quick {
-                SdfAccuracyConfig::quick()
-            } else {
-                SdfAccuracyConfig::default()
-            };
-            let study = sdf_accuracy::run(&config).context("sdf accuracy study")?;
-            write_study(&out, "sdf_accuracy", &study, &study.to_markdown())?;
-        }
+        Command::Study {
+            name,
+            out,
+            quick,
+            scenes,
+            list,
+        } => match name {
+            Some(entry) if !list => {
+                let env = StudyEnv {
+                    quick,
+                    scenes_dir: scenes,
+                };
+                let written = entry
+                    .run(&env, &out)
+                    .with_context(|| format!("study {}", entry.name))?;
+                println!("{}", written.markdown);
+                for f in &written.files {
+                    println!("wrote {}", f.display());
+                }
+            }
+            _ => {
+                for s in &study::STUDIES {
+                    println!("{}\t{}\t{}\t{}", s.name, s.stem, s.doc, s.about);
+                }
+            }
+        },
     }
     Ok(Outcome::Done)
 }
 
-/// Writes a study's results as `out/stem.json` and `out/stem.md`, and prints the table.
-/// The scene `thinwall run` runs without arguments.
-const BUILT_IN_SCENE: &str = include_str!("../../../scenes/pipe_membrane.json");
+/// The scene `thinwall run` runs without arguments: a copy of `scenes/pipe_membrane.json`
+/// inside the package, so that it packages on its own (a test keeps the two the same).
+const BUILT_IN_SCENE: &str = include_str!("../scenes/pipe_membrane.json");
 
 fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
     if quiet {
@@ -329,23 +242,4 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
-}
-
-fn report_plots(files: &[PathBuf]) {
-    for f in files {
-        println!("wrote {}", f.display());
-    }
-}
-
-fn write_study<T: serde::Serialize>(
-    out: &std::path::Path,
-    stem: &str,
-    results: &T,
-    md: &str,
-) -> anyhow::Result<()> {
-    harness::io::write_json(&out.join(format!("{stem}.json")), results)?;
-    harness::io::write_string(&out.join(format!("{stem}.md")), md)?;
-    println!("{md}");
-    println!("wrote {}", out.join(format!("{stem}.{{json,md}}")).display());
-    Ok(())
 }

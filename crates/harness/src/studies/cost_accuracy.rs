@@ -37,13 +37,12 @@
 
 use std::path::{Path, PathBuf};
 
+use scene::Mode;
 use sph_core::{Bounds, Point, Real};
 
 use super::{Probe, SceneRun, cell_text, fmt_dt, load_scene, run_scene};
 use crate::error::{HarnessError, Result};
 use crate::plot::{PlotSpec, Series, line_plot_svg};
-use crate::scene::CollisionChoice;
-use crate::studies::leakage::ALL_MODES;
 use crate::table::Table;
 
 /// The file name of the study's plot of position error against wall time.
@@ -63,7 +62,7 @@ pub struct CostAccuracyConfig {
     /// The reference run's step, seconds (predictive mode); below every ladder step.
     pub reference_step: Real,
     /// The collision modes.
-    pub modes: Vec<CollisionChoice>,
+    pub modes: Vec<Mode>,
     /// The low corner of the sampled region, metres.
     pub region_min: [Real; 3],
     /// The high corner of the sampled region, metres.
@@ -81,7 +80,7 @@ impl Default for CostAccuracyConfig {
             file: "pipe_membrane.json".into(),
             steps: vec![6.25e-4, 1.25e-3, 2.5e-3, 5e-3, 1e-2, 2e-2],
             reference_step: 3.125e-4,
-            modes: ALL_MODES.to_vec(),
+            modes: Mode::ALL.to_vec(),
             // The membrane is the square |x|, |z| <= 0.4 m at y = 0.2 m; the layer is ten
             // spacings deep.
             region_min: [-0.4, 0.2, -0.4],
@@ -211,13 +210,7 @@ pub fn run(config: &CostAccuracyConfig) -> Result<CostAccuracyStudy> {
     config.validate()?;
     let scene = load_scene(&config.scenes_dir, &config.file)?;
     let probe = config.probe();
-    let reference = run_scene(
-        &scene,
-        config.reference_step,
-        CollisionChoice::Predictive,
-        Some(&probe),
-        1,
-    )?;
+    let reference = run_scene(&scene, config.reference_step, Mode::Predictive, Some(&probe), 1)?;
     if let Some(why) = &reference.failure {
         return Err(HarnessError::Invalid {
             context: format!(
@@ -230,7 +223,7 @@ pub fn run(config: &CostAccuracyConfig) -> Result<CostAccuracyStudy> {
     // The repeats go round the whole ladder rather than one run after another, so that a
     // burst of load on the machine slows one repeat of several runs, not every repeat of
     // one; the runs themselves are deterministic, only the smallest wall time is kept.
-    let jobs: Vec<(CollisionChoice, Real)> = config
+    let jobs: Vec<(Mode, Real)> = config
         .modes
         .iter()
         .flat_map(|&mode| config.steps.iter().map(move |&dt| (mode, dt)))
@@ -290,7 +283,7 @@ fn errors(run: &SceneRun, reference: &SceneRun) -> (Option<Real>, Option<Real>) 
 }
 
 /// The completed, leak-free runs of `mode` with a position error.
-fn leak_free(rows: &[CostRow], mode: CollisionChoice) -> impl Iterator<Item = &CostRow> {
+fn leak_free(rows: &[CostRow], mode: Mode) -> impl Iterator<Item = &CostRow> {
     rows.iter().filter(move |r| {
         r.run.mode == mode && r.run.completed && r.run.leaked == 0 && r.position_error.is_some()
     })
@@ -316,7 +309,7 @@ fn speedup(baseline: &CostRow, predictive: &CostRow) -> Speedup {
 /// The three ratios of [`CostAccuracyStudy`]: to zero leaks, to the baseline's accuracy
 /// where it stops leaking, to its best accuracy.
 fn speedups(rows: &[CostRow]) -> (Option<Speedup>, Option<Speedup>, Option<Speedup>) {
-    let (base, pred) = (CollisionChoice::Penetration, CollisionChoice::Predictive);
+    let (base, pred) = (Mode::Penetration, Mode::Predictive);
     let as_good = |target: &CostRow| {
         let e = target.position_error.unwrap_or(Real::NAN);
         largest_step(leak_free(rows, pred).filter(move |r| r.position_error.is_some_and(|p| p <= e)))
@@ -333,7 +326,7 @@ fn speedups(rows: &[CostRow]) -> (Option<Speedup>, Option<Speedup>, Option<Speed
     (ratio(zero), ratio(at_stop), ratio(at_best))
 }
 
-fn completed(rows: &[CostRow], mode: CollisionChoice) -> impl Iterator<Item = &CostRow> {
+fn completed(rows: &[CostRow], mode: Mode) -> impl Iterator<Item = &CostRow> {
     rows.iter().filter(move |r| r.run.mode == mode && r.run.completed)
 }
 
@@ -347,7 +340,7 @@ fn fmt_position(e: Option<Real>) -> String {
 
 impl CostAccuracyStudy {
     /// The row of `mode` at `dt`, if it was run.
-    pub fn row(&self, mode: CollisionChoice, dt: Real) -> Option<&CostRow> {
+    pub fn row(&self, mode: Mode, dt: Real) -> Option<&CostRow> {
         self.rows.iter().find(|r| r.run.mode == mode && r.run.dt == dt)
     }
 
@@ -490,7 +483,7 @@ mod tests {
     use super::*;
     use crate::studies::Sample;
 
-    fn fake(mode: CollisionChoice, dt: Real, wall: Real, leaked: usize, counts: &[usize]) -> SceneRun {
+    fn fake(mode: Mode, dt: Real, wall: Real, leaked: usize, counts: &[usize]) -> SceneRun {
         SceneRun {
             dt,
             mode,
@@ -516,8 +509,8 @@ mod tests {
 
     #[test]
     fn errors_and_speedups() {
-        let reference = fake(CollisionChoice::Predictive, 1e-4, 9.0, 0, &[10, 20, 10]);
-        let a = fake(CollisionChoice::Penetration, 1e-2, 1.0, 5, &[8, 18, 10]);
+        let reference = fake(Mode::Predictive, 1e-4, 9.0, 0, &[10, 20, 10]);
+        let a = fake(Mode::Penetration, 1e-2, 1.0, 5, &[8, 18, 10]);
         let (position, held) = errors(&a, &reference);
         assert!((position.unwrap() - 0.4 / 3.0).abs() < 1e-12);
         assert!((held.unwrap() - 4.0 / 40.0).abs() < 1e-12);
@@ -535,11 +528,11 @@ mod tests {
         };
         let rows = vec![
             // Leaks at the long step; leak-free at the two shorter ones, best at the shortest.
-            row(fake(CollisionChoice::Penetration, 1e-2, 1.0, 5, &[8, 18, 10])),
-            row(fake(CollisionChoice::Penetration, 1e-3, 8.0, 0, &[10, 18, 10])),
-            row(fake(CollisionChoice::Penetration, 1e-4, 64.0, 0, &[10, 20, 10])),
-            row(fake(CollisionChoice::Predictive, 1e-2, 2.0, 0, &[10, 21, 10])),
-            row(fake(CollisionChoice::Predictive, 1e-3, 16.0, 0, &[10, 20, 10])),
+            row(fake(Mode::Penetration, 1e-2, 1.0, 5, &[8, 18, 10])),
+            row(fake(Mode::Penetration, 1e-3, 8.0, 0, &[10, 18, 10])),
+            row(fake(Mode::Penetration, 1e-4, 64.0, 0, &[10, 20, 10])),
+            row(fake(Mode::Predictive, 1e-2, 2.0, 0, &[10, 21, 10])),
+            row(fake(Mode::Predictive, 1e-3, 16.0, 0, &[10, 20, 10])),
         ];
         let (zero, at_stop, best) = speedups(&rows);
         let zero = zero.unwrap();

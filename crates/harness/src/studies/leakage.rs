@@ -1,7 +1,7 @@
 //! Leaks against the time step: the shipped scenes with a thin shell (the pipe onto a
 //! membrane, the cup) at a ladder of fixed steps, once per collision mode, counting the
 //! particles that got through the shell (judged on the true geometry, see
-//! [`crate::leaks`]).
+//! [`scene::leaks`]).
 //!
 //! The target: no leak with the predictive mode at any step the fluid solver survives,
 //! while the baseline's count grows with the step. A run that blows up is reported with its
@@ -13,20 +13,13 @@
 
 use std::path::{Path, PathBuf};
 
+use scene::Mode;
 use sph_core::Real;
 
 use super::{SceneRun, cell_text, fmt_dt, load_scene, run_scene};
 use crate::error::{HarnessError, Result};
 use crate::plot::{PlotSpec, Series, line_plot_svg};
-use crate::scene::CollisionChoice;
 use crate::table::Table;
-
-/// Every collision mode, in table order: the exact mode, the paper's, the baseline.
-pub const ALL_MODES: [CollisionChoice; 3] = [
-    CollisionChoice::Predictive,
-    CollisionChoice::PredictivePaper,
-    CollisionChoice::Penetration,
-];
 
 /// A scene file and the steps it is run at.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -46,7 +39,7 @@ pub struct LeakageConfig {
     /// The scenes and their steps.
     pub scenes: Vec<LadderScene>,
     /// The collision modes.
-    pub modes: Vec<CollisionChoice>,
+    pub modes: Vec<Mode>,
 }
 
 impl Default for LeakageConfig {
@@ -63,7 +56,7 @@ impl Default for LeakageConfig {
                     steps: vec![1.25e-3, 2.5e-3, 5e-3, 1e-2, 2e-2],
                 },
             ],
-            modes: ALL_MODES.to_vec(),
+            modes: Mode::ALL.to_vec(),
         }
     }
 }
@@ -130,7 +123,7 @@ pub struct LeakageScene {
 
 impl LeakageScene {
     /// The run at `dt` with `mode`, if there is one.
-    pub fn run(&self, dt: Real, mode: CollisionChoice) -> Option<&SceneRun> {
+    pub fn run(&self, dt: Real, mode: Mode) -> Option<&SceneRun> {
         self.runs.iter().find(|r| r.dt == dt && r.mode == mode)
     }
 

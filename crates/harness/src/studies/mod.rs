@@ -6,7 +6,7 @@
 //!
 //! A scene study runs the shipped scene files at other fixed steps and modes
 //! ([`LoadedScene::with_step_and_mode`]) through [`run_scene`]: the steps of
-//! [`crate::run::run`] and its geometric leak counter, without frames, checkpoints or any
+//! [`scene::run::run`] and its geometric leak counter, without frames, checkpoints or any
 //! file, timing only the steps and the leak counting. A run that blows up is a result:
 //! its named error is kept with the leaks counted up to it.
 //!
@@ -19,11 +19,11 @@ pub mod stability_modes;
 use std::path::Path;
 use std::time::Instant;
 
+use scene::leaks::{LeakCounter, LeakOptions};
+use scene::{LoadedScene, Mode};
 use sph_core::{Bounds, Fluid, Real, SphError};
 
 use crate::error::{HarnessError, Result};
-use crate::leaks::{LeakCounter, LeakOptions};
-use crate::scene::{CollisionChoice, LoadedScene};
 
 /// How a scene run ended.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -31,7 +31,7 @@ pub struct SceneRun {
     /// The fixed step, seconds.
     pub dt: Real,
     /// The collision mode.
-    pub mode: CollisionChoice,
+    pub mode: Mode,
     /// Whether the run reached the scene's duration.
     pub completed: bool,
     /// The detected failure (a blow-up or a pressure solve that did not converge), named
@@ -44,7 +44,7 @@ pub struct SceneRun {
     /// Particles emitted by nozzles.
     pub emitted: u64,
     /// Particles that leaked through a body, all bodies, each counted once per body
-    /// (see [`crate::leaks`]).
+    /// (see [`scene::leaks`]).
     pub leaked: usize,
     /// The largest CFL number of a step (dimensionless).
     pub max_cfl: Real,
@@ -86,7 +86,7 @@ pub struct Probe {
 pub fn run_scene(
     scene: &LoadedScene,
     dt: Real,
-    mode: CollisionChoice,
+    mode: Mode,
     probe: Option<&Probe>,
     repeats: usize,
 ) -> Result<SceneRun> {
@@ -110,7 +110,7 @@ pub fn run_scene(
     Ok(best.expect("at least one repeat"))
 }
 
-fn run_once(scene: &LoadedScene, dt: Real, mode: CollisionChoice, probe: Option<&Probe>) -> Result<SceneRun> {
+fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) -> Result<SceneRun> {
     let duration = scene.scene.duration.0;
     let mut sim = scene.build()?;
     sim.track_motion(true);
@@ -175,7 +175,7 @@ fn sample(time: Real, fluid: &Fluid, region: &Bounds) -> Sample {
 
 /// Loads the scene file `name` from `dir`, naming the file on failure.
 fn load_scene(dir: &Path, name: &str) -> Result<LoadedScene> {
-    LoadedScene::load(&dir.join(name))
+    Ok(LoadedScene::load(&dir.join(name))?)
 }
 
 /// A step for tables: `1.0e-2`.

@@ -11,12 +11,11 @@
 //! `cargo xtask studies` (or `cargo xtask stability-modes`) writes the default size to
 //! `results/stability_modes.{json,md}` and `docs/results.md`.
 
+use scene::Mode;
 use sdf_grid::math::Real;
 
 use crate::error::{HarnessError, Result};
-use crate::scene::CollisionChoice;
 use crate::stability::{StabilityConfig, StabilityRun, run_one_with_mode};
-use crate::studies::leakage::ALL_MODES;
 use crate::table::Table;
 
 /// What the study runs.
@@ -25,7 +24,7 @@ pub struct StabilityModesConfig {
     /// The dam break, the solvers and the ladder of steps (seconds, ascending).
     pub dam_break: StabilityConfig,
     /// The collision modes.
-    pub modes: Vec<CollisionChoice>,
+    pub modes: Vec<Mode>,
 }
 
 impl Default for StabilityModesConfig {
@@ -35,7 +34,7 @@ impl Default for StabilityModesConfig {
                 steps: vec![1e-3, 2e-3, 3e-3, 5e-3, 7e-3, 1e-2, 1.5e-2, 2e-2],
                 ..StabilityConfig::default()
             },
-            modes: ALL_MODES.to_vec(),
+            modes: Mode::ALL.to_vec(),
         }
     }
 }
@@ -58,7 +57,7 @@ impl StabilityModesConfig {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ModeRun {
     /// The collision mode.
-    pub mode: CollisionChoice,
+    pub mode: Mode,
     /// The run.
     pub run: StabilityRun,
 }
@@ -69,7 +68,7 @@ pub struct ModeLimit {
     /// Solver name.
     pub solver: String,
     /// The collision mode.
-    pub mode: CollisionChoice,
+    pub mode: Mode,
     /// The largest step below which every step tried was stable, seconds; `None` when the
     /// smallest step already fails.
     pub limit: Option<Real>,
@@ -107,7 +106,7 @@ pub fn run(config: &StabilityModesConfig) -> Result<StabilityModesStudy> {
             let mut limit = None;
             let mut beyond = None;
             for &dt in steps {
-                let run = run_one_with_mode(&config.dam_break, solver, mode.mode(), dt)?;
+                let run = run_one_with_mode(&config.dam_break, solver, mode, dt)?;
                 if beyond.is_none() {
                     if run.stable {
                         limit = Some(dt);
@@ -134,7 +133,7 @@ pub fn run(config: &StabilityModesConfig) -> Result<StabilityModesStudy> {
 
 impl StabilityModesStudy {
     /// The limit of `solver` with `mode`, if both were run.
-    pub fn limit(&self, solver: &str, mode: CollisionChoice) -> Option<&ModeLimit> {
+    pub fn limit(&self, solver: &str, mode: Mode) -> Option<&ModeLimit> {
         self.limits.iter().find(|l| l.solver == solver && l.mode == mode)
     }
 
