@@ -26,9 +26,7 @@
 use std::path::{Path, PathBuf};
 
 use fluid_walls::{SdfWalls, Wall};
-use sph_core::{
-    Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep, Vector,
-};
+use sph_core::{Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep};
 
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
 use crate::error::{Result, SceneError as HarnessError};
@@ -610,11 +608,6 @@ pub fn available_memory() -> u64 {
                 .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
         })
         .map_or(8 << 30, |kib| kib * 1024)
-}
-
-/// Makes a scene's velocity vector (for scenes built in code).
-pub fn vec3(v: Vector) -> Vec3 {
-    Vec3([v.x, v.y, v.z])
 }
 
 #[cfg(test)]
