@@ -8,3 +8,4 @@ mod sdf_grid;
 mod sph_core;
 mod studies;
 mod thinwall_cli;
+mod tidy;
