@@ -59,13 +59,14 @@ fn project_root() -> PathBuf {
         .to_path_buf()
 }
 
-/// `cargo run --release -p thinwall -- ARGS` from the root.
+/// `cargo run --release -p thinwall -- ARGS` from the root. Cargo's own progress is
+/// left on, so a first build (some minutes on two cores) shows what it is doing.
 fn thinwall_command(root: &Path, args: &[&str]) -> Command {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut command = Command::new(cargo);
     command
         .current_dir(root)
-        .args(["run", "--release", "--quiet", "-p", "thinwall", "--"])
+        .args(["run", "--release", "-p", "thinwall", "--"])
         .args(args);
     command
 }
