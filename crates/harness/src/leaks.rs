@@ -88,10 +88,12 @@
 //! parallel, and the result is independent of the thread count: each particle's verdict
 //! depends on its segment alone.
 
+use std::num::NonZeroUsize;
 use std::path::Path;
 
 use rayon::prelude::*;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
+use sdf_grid::mesh::{TriangleBins, closest_point_on_triangle, segment_triangle_hit};
 use sdf_grid::{FieldKind, SdfGrid, Shape};
 
 use crate::body::{LoadedBody, ShapeDesc, ShapeKind, Vec3};
@@ -108,10 +110,8 @@ const GRADIENT_STEP_CELLS: Real = 1e-6;
 /// Least step of the march that looks for passages, in cell sizes: a part of a solid
 /// thinner than this may be passed unseen (its depth test is exact regardless).
 const PASSAGE_STEP_CELLS: Real = 0.01;
-/// Slack on the barycentric coordinates of a segment–triangle hit (dimensionless).
-const BARYCENTRIC_SLACK: Real = 1e-9;
 /// Most triangle bins per axis.
-const MAX_BINS_PER_AXIS: Real = 128.0;
+const MAX_BINS_PER_AXIS: NonZeroUsize = NonZeroUsize::new(128).unwrap();
 /// Spacing of the grid samples of a mesh solid's depth along a segment, in cell sizes.
 const DEPTH_SAMPLE_CELLS: Real = 0.5;
 /// Distance beyond `tol` within which a mesh solid looks at triangles, in cell sizes.
@@ -203,21 +203,9 @@ struct MeshSurface {
     triangles: Vec<[Point; 3]>,
     /// Unit face normals, out of the solid (as wound, for a shell).
     normals: Vec<Vector>,
-    bins: Bins,
+    bins: TriangleBins,
     /// For a solid: the body's signed grid (negative inside the solid).
     grid: Option<SdfGrid>,
-}
-
-/// A uniform grid of bins listing the triangles whose bounding box touches each.
-#[derive(Clone, Debug)]
-struct Bins {
-    origin: Point,
-    size: Real,
-    dims: [usize; 3],
-    bounds: Aabb,
-    /// Offsets into `items` per bin (`start[b]..start[b + 1]`).
-    start: Vec<usize>,
-    items: Vec<u32>,
 }
 
 /// A set of dense particle ids.
@@ -517,7 +505,7 @@ impl Check {
             Surface::Sphere { center, radius } => Some(Aabb::new(*center, *center).expanded(*radius)),
             Surface::Field { shape, .. } | Surface::Faces { cuboid: shape, .. } => shape.bounds(),
             Surface::Cuboid { min, max } => Some(Aabb::new(*min, *max)),
-            Surface::Mesh(mesh) => Some(mesh.bins.bounds),
+            Surface::Mesh(mesh) => Some(*mesh.bins.bounds()),
         }
         .map(|b| b.expanded(eps));
         Ok(Self {
@@ -899,32 +887,6 @@ impl Face {
     }
 }
 
-/// Where the segment `p0 + t d`, `t` in [0, 1], hits triangle `tri` (Möller–Trumbore),
-/// with a small barycentric slack; `None` when it misses or runs parallel to the plane.
-#[inline]
-fn segment_triangle(p0: &Point, d: &Vector, tri: &[Point; 3]) -> Option<Real> {
-    let e1 = tri[1] - tri[0];
-    let e2 = tri[2] - tri[0];
-    let pv = d.cross(&e2);
-    let det = e1.dot(&pv);
-    if det.abs() <= 1e-14 * e1.norm() * e2.norm() * d.norm() || det == 0.0 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = p0 - tri[0];
-    let u = s.dot(&pv) * inv;
-    if !(-BARYCENTRIC_SLACK..=1.0 + BARYCENTRIC_SLACK).contains(&u) {
-        return None;
-    }
-    let q = s.cross(&e1);
-    let v = d.dot(&q) * inv;
-    if v < -BARYCENTRIC_SLACK || u + v > 1.0 + BARYCENTRIC_SLACK {
-        return None;
-    }
-    let t = e2.dot(&q) * inv;
-    (0.0..=1.0).contains(&t).then_some(t)
-}
-
 impl MeshSurface {
     fn load(
         body: &LoadedBody,
@@ -962,7 +924,7 @@ impl MeshSurface {
             })
             .collect();
         Ok(Self {
-            bins: Bins::new(&triangles, mesh.bounds(), h),
+            bins: TriangleBins::new(&triangles, &mesh.bounds().expanded(0.5 * h), h, MAX_BINS_PER_AXIS)?,
             triangles,
             normals,
             grid: solid.then(|| body.grid.clone()),
@@ -974,7 +936,7 @@ impl MeshSurface {
         let Some(grid) = &self.grid else {
             let near = Aabb::new(*p0, *p1).expanded(check.eps);
             return self.bins.visit(&near, |t| {
-                segment_triangle(p0, &d, &self.triangles[t as usize]).is_some()
+                segment_triangle_hit(p0, &d, &self.triangles[t as usize]).is_some()
             });
         };
         let h = check.h;
@@ -998,7 +960,7 @@ impl MeshSurface {
         candidates.dedup();
         let mut hits: Vec<(Real, u32)> = candidates
             .iter()
-            .filter_map(|&t| segment_triangle(p0, &d, &self.triangles[t as usize]).map(|s| (s, t)))
+            .filter_map(|&t| segment_triangle_hit(p0, &d, &self.triangles[t as usize]).map(|s| (s, t)))
             .collect();
         if hits.is_empty() {
             return false;
@@ -1043,102 +1005,12 @@ impl MeshSurface {
         let mut best = (Real::INFINITY, candidates[0]);
         for &t in candidates {
             let [a, b, c] = &self.triangles[t as usize];
-            let d2 = sdf_grid::mesh::closest_point_on_triangle(p, a, b, c).distance_squared;
+            let d2 = closest_point_on_triangle(p, a, b, c).distance_squared;
             if d2 < best.0 {
                 best = (d2, t);
             }
         }
         best.1
-    }
-}
-
-impl Bins {
-    /// Bins at least `h` wide (at most [`MAX_BINS_PER_AXIS`] per axis) over `bounds`.
-    fn new(triangles: &[[Point; 3]], bounds: Aabb, h: Real) -> Self {
-        let bounds = bounds.expanded(0.5 * h);
-        let ext = bounds.extents();
-        let size = h.max(ext.max() / MAX_BINS_PER_AXIS);
-        let dims = [0, 1, 2].map(|a| ((ext[a] / size).ceil() as usize).max(1));
-        let count = dims[0] * dims[1] * dims[2];
-        let mut bins = Self {
-            origin: bounds.min,
-            size,
-            dims,
-            bounds: Aabb {
-                min: bounds.min,
-                max: bounds.min + Vector::from(dims.map(|n| n as Real * size)),
-            },
-            start: vec![0; count + 1],
-            items: Vec::new(),
-        };
-        let ranges: Vec<_> = triangles
-            .iter()
-            .map(|tri| Aabb::from_points(tri).and_then(|b| bins.range(&b)))
-            .collect();
-        let mut counts = vec![0usize; count];
-        for r in ranges.iter().flatten() {
-            for_each_bin(dims, r, |b| counts[b] += 1);
-        }
-        for b in 0..count {
-            bins.start[b + 1] = bins.start[b] + counts[b];
-        }
-        let mut fill = bins.start[..count].to_vec();
-        bins.items = vec![0; bins.start[count]];
-        for (t, r) in ranges.iter().enumerate() {
-            if let Some(r) = r {
-                for_each_bin(dims, r, |b| {
-                    bins.items[fill[b]] = t as u32;
-                    fill[b] += 1;
-                });
-            }
-        }
-        bins
-    }
-
-    /// The bins (lowest and highest per axis, inclusive) that `aabb` touches, or `None`
-    /// when it misses them all.
-    #[inline]
-    fn range(&self, aabb: &Aabb) -> Option<([usize; 3], [usize; 3])> {
-        if (0..3).any(|a| aabb.max[a] < self.bounds.min[a] || aabb.min[a] > self.bounds.max[a]) {
-            return None;
-        }
-        let index = |x: Real, a: usize| {
-            (((x - self.origin[a]) / self.size).floor().max(0.0) as usize).min(self.dims[a] - 1)
-        };
-        Some((
-            [0, 1, 2].map(|a| index(aabb.min[a], a)),
-            [0, 1, 2].map(|a| index(aabb.max[a], a)),
-        ))
-    }
-
-    /// Calls `f` on the triangles listed in the bins that `aabb` touches (a triangle may
-    /// come more than once) until it returns true; whether it did.
-    #[inline]
-    fn visit(&self, aabb: &Aabb, mut f: impl FnMut(u32) -> bool) -> bool {
-        let Some(r) = self.range(aabb) else {
-            return false;
-        };
-        let mut found = false;
-        for_each_bin(self.dims, &r, |b| {
-            if !found {
-                found = self.items[self.start[b]..self.start[b + 1]].iter().any(|&t| f(t));
-            }
-        });
-        found
-    }
-}
-
-/// Calls `f` with the linear index of every bin in the inclusive range `r`.
-#[inline]
-fn for_each_bin(dims: [usize; 3], r: &([usize; 3], [usize; 3]), mut f: impl FnMut(usize)) {
-    let (lo, hi) = r;
-    for k in lo[2]..=hi[2] {
-        for j in lo[1]..=hi[1] {
-            let row = dims[0] * (j + dims[1] * k);
-            for i in lo[0]..=hi[0] {
-                f(i + row);
-            }
-        }
     }
 }
 

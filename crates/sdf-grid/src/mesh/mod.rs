@@ -1,10 +1,16 @@
 //! Triangle meshes: validation, topology (welding, closedness), angle-weighted
-//! pseudonormals for the inside test, and the generalized winding number.
+//! pseudonormals for the inside test, and the generalized winding number; and the
+//! per-triangle queries: closest point, segment hit, and bins to find the triangles near a
+//! point.
 
+mod bins;
 mod closest;
 mod io;
+mod segment;
 
+pub use bins::TriangleBins;
 pub use closest::{ClosestPoint, Feature, closest_point_on_triangle};
+pub use segment::{BARYCENTRIC_SLACK, segment_triangle_hit};
 
 use std::collections::HashMap;
 
