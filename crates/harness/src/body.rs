@@ -3,12 +3,14 @@
 //! fault reported at its line and column.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
 use sdf_grid::math::{Aabb, Point, Real, Vector};
-use sdf_grid::{FieldKind, GridSpec, SdfGrid, Shape};
+use sdf_grid::{FieldKind, Geometry, GridSpec, SdfError, SdfGrid, Shape, Side, Surface};
 
 use crate::error::{HarnessError, Result};
+use crate::leaks::LeakBody;
 
 /// A finite number of metres, zero or more.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -265,13 +267,27 @@ impl NonNegative {
     }
 }
 
-/// A body with its grid built.
+/// A body with its geometry converted and its grid built.
 #[derive(Clone, Debug)]
 pub struct LoadedBody {
     /// The description it came from.
     pub desc: BodyDesc,
+    /// Its true geometry, converted once from `desc` (a mesh file read once); the grid
+    /// and the leak counter both come from it.
+    pub geometry: Geometry,
     /// The distance field.
     pub grid: SdfGrid,
+}
+
+impl LoadedBody {
+    /// The body as the leak counter takes it, labelled `name`.
+    pub fn leak_body<'a>(&'a self, name: &'a str) -> LeakBody<'a> {
+        LeakBody {
+            name,
+            geometry: &self.geometry,
+            grid: &self.grid,
+        }
+    }
 }
 
 /// Margin added around a shape's bounds when no domain is given: room for the contact
@@ -327,63 +343,59 @@ pub fn load_body(path: &Path) -> Result<LoadedBody> {
     build_body(desc, base, path)
 }
 
-/// Builds the grid of a parsed description; `base` resolves mesh paths and `source` names
-/// the description in errors.
+/// Converts a parsed description into its geometry and builds its grid from that; `base`
+/// resolves mesh paths and `source` names the description in errors.
+///
+/// # Errors
+/// [`HarnessError::Invalid`] naming the field for a description that lacks a field its
+/// kind needs or makes no body (see [`Geometry::new`]; an inverted shell, an unbounded
+/// shape without a domain, a domain under a cell wide); [`HarnessError::Io`] and the
+/// errors of [`crate::io::load_mesh`] for a mesh file that cannot be read;
+/// [`HarnessError::Sdf`] naming the mesh file, or [`HarnessError::Grid`], when its grid
+/// cannot be built.
 pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBody> {
     let invalid = |field: &str, message: String| HarnessError::Invalid {
         context: format!("{}: field `{field}`", source.display()),
         message,
     };
+    let (geometry, mesh_file) = geometry(&desc, base, &invalid)?;
     let h = desc.cell_size.0;
     let margin = default_margin(&desc);
-    let domain = |bounds: Option<Aabb>| -> Result<Aabb> {
-        match (&desc.domain, bounds) {
-            (Some(d), _) => {
-                let b = Aabb::new(d.min.point(), d.max.point());
-                if (0..3).any(|a| b.max[a] - b.min[a] < h) {
-                    return Err(invalid(
-                        "domain",
-                        "must be at least one cell wide on every axis".into(),
-                    ));
-                }
-                Ok(b)
+    let domain = match (&desc.domain, geometry.surface().bounds()) {
+        (Some(d), _) => {
+            let b = Aabb::new(d.min.point(), d.max.point());
+            if (0..3).any(|a| b.max[a] - b.min[a] < h) {
+                return Err(invalid(
+                    "domain",
+                    "must be at least one cell wide on every axis".into(),
+                ));
             }
-            (None, Some(b)) => Ok(b.expanded(margin)),
-            (None, None) => Err(invalid(
+            b
+        }
+        (None, Some(b)) => b.expanded(margin),
+        (None, None) => {
+            return Err(invalid(
                 "domain",
                 "an unbounded shape (a plane) needs a domain".into(),
-            )),
+            ));
         }
     };
-    let grid = match desc.shape.kind {
-        ShapeKind::Mesh => {
-            let full = base.join(desc.shape.path.as_ref().expect("checked by ShapeDesc::check"));
-            let mesh = crate::io::load_mesh(&full)?;
-            let spec = GridSpec::covering(&domain(Some(mesh.bounds()))?, h)?;
-            let sign = if desc.shell {
-                SignMode::Unsigned
-            } else if mesh.report().is_closed() {
+    let spec = GridSpec::covering(&domain, h)?;
+    let side = geometry.side();
+    let grid = match geometry.surface() {
+        Surface::Mesh(mesh) => {
+            let sign = if side.is_solid() {
                 SignMode::Signed
             } else {
-                return Err(invalid(
-                    "shell",
-                    format!(
-                        "mesh {} is open ({} boundary edges) and cannot bound a solid; set \"shell\": true",
-                        full.display(),
-                        mesh.report().boundary_edges
-                    ),
-                ));
+                SignMode::Unsigned
             };
             let mut opts = MeshSdfOptions::default().with_sign(sign);
             opts.max_distance = desc.max_distance.map(|d| d.0);
-            let (grid, _) = mesh_to_grid(&mesh, spec, &opts).map_err(|error| HarnessError::Sdf {
-                path: full.clone(),
+            let (grid, _) = mesh_to_grid(mesh, spec, &opts).map_err(|error| HarnessError::Sdf {
+                path: mesh_file.unwrap_or_else(|| source.to_path_buf()),
                 error,
             })?;
-            if desc.invert {
-                if desc.shell {
-                    return Err(invalid("invert", "a shell has no inside to invert".into()));
-                }
+            if side == Side::Inverted {
                 let spec = *grid.spec();
                 let values = grid.into_values().into_iter().map(|v| -v).collect();
                 SdfGrid::from_values(spec, FieldKind::Signed, values)?
@@ -391,29 +403,13 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
                 grid
             }
         }
-        _ => {
-            let shape = analytic(&desc.shape).map_err(|e| invalid("shape", e.to_string()))?;
-            let shape = if desc.invert { shape.inverted() } else { shape };
-            if desc.invert && desc.shell {
-                return Err(invalid("invert", "a shell has no inside to invert".into()));
-            }
-            if let Shape::Cuboid { min, max } = &shape
-                && !desc.shell
-                && (0..3).any(|a| min[a] == max[a])
-            {
-                return Err(invalid(
-                    "shell",
-                    "a flat box (a rectangle) has no inside and cannot bound a solid; set \"shell\": true"
-                        .into(),
-                ));
-            }
-            let inner_bounds = match &shape {
-                Shape::Invert(inner) => inner.bounds(),
-                s => s.bounds(),
+        Surface::Shape(shape) => {
+            let grid = if side == Side::Inverted {
+                sample_shape(&shape.clone().inverted(), spec)?
+            } else {
+                sample_shape(shape, spec)?
             };
-            let spec = GridSpec::covering(&domain(inner_bounds)?, h)?;
-            let grid = sample_shape(&shape, spec)?;
-            if desc.shell {
+            if side == Side::Shell {
                 let values = grid.into_values().into_iter().map(Real::abs).collect();
                 SdfGrid::from_values(spec, FieldKind::Unsigned, values)?
             } else {
@@ -421,52 +417,90 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             }
         }
     };
-    Ok(LoadedBody { desc, grid })
+    Ok(LoadedBody { desc, geometry, grid })
 }
 
-/// The analytic shape of a checked description (every field its kind needs is set).
-fn analytic(desc: &ShapeDesc) -> sdf_grid::Result<Shape> {
-    let p = |v: Option<Vec3>| v.expect("checked by ShapeDesc::check").point();
-    let v = |v: Option<Vec3>| v.expect("checked by ShapeDesc::check").vector();
-    let r = |v: Option<Positive>| v.expect("checked by ShapeDesc::check").0;
-    let s = match desc.kind {
-        ShapeKind::Plane => Shape::Plane {
-            point: p(desc.point),
-            normal: v(desc.normal),
-        },
-        ShapeKind::Sphere => Shape::Sphere {
-            center: p(desc.center),
-            radius: r(desc.radius),
-        },
-        ShapeKind::Box => Shape::Cuboid {
-            min: p(desc.min),
-            max: p(desc.max),
-        },
-        ShapeKind::Capsule => Shape::Capsule {
-            a: p(desc.a),
-            b: p(desc.b),
-            radius: r(desc.radius),
-        },
-        ShapeKind::Cylinder => Shape::Cylinder {
-            a: p(desc.a),
-            b: p(desc.b),
-            radius: r(desc.radius),
-        },
-        ShapeKind::Torus => Shape::Torus {
-            center: p(desc.center),
-            axis: v(desc.axis),
-            major_radius: r(desc.major_radius),
-            minor_radius: r(desc.minor_radius),
-        },
-        ShapeKind::Mesh => unreachable!("meshes are built from their file"),
+/// The one conversion of a description into its geometry: the analytic shape, or the mesh
+/// read from `base` joined with its path (returned too, for messages about it).
+fn geometry(
+    desc: &BodyDesc,
+    base: &Path,
+    invalid: &impl Fn(&str, String) -> HarnessError,
+) -> Result<(Geometry, Option<PathBuf>)> {
+    let s = &desc.shape;
+    // A hand-built description may lack a field that parsing would have required.
+    let missing = |field: &str| {
+        invalid(
+            &format!("shape.{field}"),
+            format!("required for a {:?} shape", s.kind),
+        )
     };
-    s.validate()?;
-    Ok(s)
+    let p = |v: Option<Vec3>, field: &str| v.map(|v| v.point()).ok_or_else(|| missing(field));
+    let v = |v: Option<Vec3>, field: &str| v.map(|v| v.vector()).ok_or_else(|| missing(field));
+    let r = |v: Option<Positive>, field: &str| v.map(|v| v.0).ok_or_else(|| missing(field));
+    let mut mesh_file = None;
+    let surface = match s.kind {
+        ShapeKind::Plane => Surface::Shape(Shape::Plane {
+            point: p(s.point, "point")?,
+            normal: v(s.normal, "normal")?,
+        }),
+        ShapeKind::Sphere => Surface::Shape(Shape::Sphere {
+            center: p(s.center, "center")?,
+            radius: r(s.radius, "radius")?,
+        }),
+        ShapeKind::Box => Surface::Shape(Shape::Cuboid {
+            min: p(s.min, "min")?,
+            max: p(s.max, "max")?,
+        }),
+        ShapeKind::Capsule => Surface::Shape(Shape::Capsule {
+            a: p(s.a, "a")?,
+            b: p(s.b, "b")?,
+            radius: r(s.radius, "radius")?,
+        }),
+        ShapeKind::Cylinder => Surface::Shape(Shape::Cylinder {
+            a: p(s.a, "a")?,
+            b: p(s.b, "b")?,
+            radius: r(s.radius, "radius")?,
+        }),
+        ShapeKind::Torus => Surface::Shape(Shape::Torus {
+            center: p(s.center, "center")?,
+            axis: v(s.axis, "axis")?,
+            major_radius: r(s.major_radius, "major_radius")?,
+            minor_radius: r(s.minor_radius, "minor_radius")?,
+        }),
+        ShapeKind::Mesh => {
+            let full = base.join(s.path.as_ref().ok_or_else(|| missing("path"))?);
+            let mesh = crate::io::load_mesh(&full)?;
+            mesh_file = Some(full);
+            Surface::Mesh(Arc::new(mesh))
+        }
+    };
+    surface.validate().map_err(|e| invalid("shape", e.to_string()))?;
+    let side = match (desc.shell, desc.invert) {
+        (true, true) => return Err(invalid("invert", "a shell has no inside to invert".into())),
+        (true, false) => Side::Shell,
+        (false, true) => Side::Inverted,
+        (false, false) => Side::Solid,
+    };
+    // The surface is valid, so what is left is a solid without an inside.
+    let geometry = Geometry::new(surface, side).map_err(|e| {
+        let what = match &mesh_file {
+            Some(file) => format!("mesh {}: ", file.display()),
+            None => String::new(),
+        };
+        let why = match e {
+            SdfError::InvalidShape(why) => why,
+            other => other.to_string(),
+        };
+        invalid("shell", format!("{what}{why}; set \"shell\": true"))
+    })?;
+    Ok((geometry, mesh_file))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sdf_grid::TriMesh;
 
     fn parse(s: &str) -> Result<BodyDesc> {
         parse_body(s, Path::new("BODY.json"))
@@ -537,5 +571,106 @@ mod tests {
             .unwrap();
         let g = build_body(cup, Path::new("."), Path::new("b.json")).unwrap().grid;
         assert!((g.distance(&Point::origin()) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_hand_built_description_missing_a_field_is_an_error() {
+        let mut desc =
+            parse(r#"{"shape": {"kind": "torus", "center": [0,0,0], "axis": [0,1,0], "major_radius": 1, "minor_radius": 0.2}}"#)
+                .unwrap();
+        desc.shape.axis = None;
+        let e = build_body(desc.clone(), Path::new("."), Path::new("b.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shape.axis") && e.contains("required"), "{e}");
+        desc.shape.kind = ShapeKind::Mesh;
+        let e = build_body(desc, Path::new("."), Path::new("b.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shape.path") && e.contains("required"), "{e}");
+    }
+
+    #[test]
+    fn geometry_is_converted_once_and_refuses_what_makes_no_body() {
+        let ball = build_body(
+            parse(r#"{"shape": {"kind": "sphere", "center": [0,0,0], "radius": 1}, "invert": true}"#)
+                .unwrap(),
+            Path::new("."),
+            Path::new("b.json"),
+        )
+        .unwrap();
+        assert_eq!(ball.geometry.side(), Side::Inverted);
+        assert!(matches!(
+            ball.geometry.surface(),
+            Surface::Shape(Shape::Sphere { .. })
+        ));
+        let refused = |json: &str, field: &str, words: &str| {
+            let e = build_body(parse(json).unwrap(), Path::new("."), Path::new("b.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("field `{field}`")) && e.contains(words),
+                "{e}"
+            );
+        };
+        refused(
+            r#"{"shape": {"kind": "sphere", "center": [0,0,0], "radius": 1}, "invert": true, "shell": true}"#,
+            "invert",
+            "no inside to invert",
+        );
+        refused(
+            r#"{"shape": {"kind": "box", "min": [0,0,0], "max": [1,0,1]}}"#,
+            "shell",
+            "flat box",
+        );
+        refused(
+            r#"{"shape": {"kind": "plane", "point": [0,0,0], "normal": [0,0,0]}, "domain": {"min": [-1,-1,-1], "max": [1,1,1]}}"#,
+            "shape",
+            "non-zero normal",
+        );
+    }
+
+    #[test]
+    fn a_mesh_is_read_once_and_an_open_one_bounds_no_solid() {
+        let dir = std::env::temp_dir().join(format!("thinwall-body-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ball = TriMesh::icosphere(Point::origin(), 0.5, 1).unwrap();
+        ball.write_obj(std::fs::File::create(dir.join("ball.obj")).unwrap())
+            .unwrap();
+        let mut faces = ball.triangles().to_vec();
+        faces.pop();
+        TriMesh::new(ball.vertices().to_vec(), faces)
+            .unwrap()
+            .write_obj(std::fs::File::create(dir.join("bowl.obj")).unwrap())
+            .unwrap();
+        let build = |json: &str| build_body(parse(json).unwrap(), &dir, &dir.join("b.json"));
+        let solid = build(r#"{"shape": {"kind": "mesh", "path": "ball.obj"}, "cell_size": 0.1}"#).unwrap();
+        let Surface::Mesh(mesh) = solid.geometry.surface() else {
+            panic!("a mesh body has a mesh surface");
+        };
+        assert_eq!(mesh.triangles().len(), ball.triangles().len());
+        // A clone shares the mesh rather than copying it.
+        let copy = solid.clone();
+        let Surface::Mesh(shared) = copy.geometry.surface() else {
+            unreachable!()
+        };
+        assert!(Arc::ptr_eq(mesh, shared));
+        let e = build(r#"{"shape": {"kind": "mesh", "path": "bowl.obj"}, "cell_size": 0.1}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bowl.obj") && e.contains("open") && e.contains("`shell`"),
+            "{e}"
+        );
+        assert!(
+            build(r#"{"shape": {"kind": "mesh", "path": "bowl.obj"}, "shell": true, "cell_size": 0.1}"#)
+                .is_ok()
+        );
+        let e = build(r#"{"shape": {"kind": "mesh", "path": "gone.obj"}, "shell": true}"#).unwrap_err();
+        assert!(
+            matches!(&e, HarnessError::Io { path, .. } if path == &dir.join("gone.obj")),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

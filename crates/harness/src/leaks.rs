@@ -8,12 +8,12 @@
 //! to its position after this one (metres, world frame): the chord of the step, whatever
 //! path the collision mode took in between.
 //!
-//! - **Shell** (`"shell": true`, a zero-thickness surface with fluid on both sides): the
+//! - **Shell** ([`Side::Shell`], a zero-thickness surface with fluid on both sides): the
 //!   particle leaks when the segment *meets the surface*: it passes through from one side
 //!   to the other, or ends exactly on it (a particle on the surface has no side; the
 //!   collision keeps it `thickness` away). Going around the edge of an open surface, such
 //!   as a membrane or the rim of a cup, never meets it and is no leak.
-//! - **Solid** (including containers, `"invert": true`, whose solid is outside the shape):
+//! - **Solid** (including containers, [`Side::Inverted`], whose solid is outside the shape):
 //!   with `φ` the true signed distance to the surface (negative inside the solid) and the
 //!   tolerance `tol = solid_tolerance_cells · h` (by default `0.25 h`, `h` the body's cell
 //!   size), the particle leaks when
@@ -61,7 +61,7 @@
 //!   crossings located by bisection to `1e-6 h` and their normals taken by central
 //!   differences: a part of a solid thinner than `0.01 h` may be passed unseen (no
 //!   analytic body the grid can represent is that thin).
-//! - **Mesh:** the triangles of the mesh file, binned in a uniform grid of cells at least
+//! - **Mesh:** the mesh's triangles, binned in a uniform grid of cells at least
 //!   `h` wide (at most 128 per axis), each triangle in every bin its bounding box touches.
 //!   A shell leaks when the segment hits a triangle (Möller–Trumbore, with a `1e-9`
 //!   barycentric slack so a segment through a shared edge is never missed by both; a
@@ -89,14 +89,12 @@
 //! depends on its segment alone.
 
 use std::num::NonZeroUsize;
-use std::path::Path;
 
 use rayon::prelude::*;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::mesh::{TriangleBins, closest_point_on_triangle, segment_triangle_hit};
-use sdf_grid::{FieldKind, SdfGrid, Shape};
+use sdf_grid::{FieldKind, Geometry, SdfGrid, Shape, Side, Surface as GeometrySurface, TriMesh};
 
-use crate::body::{LoadedBody, ShapeDesc, ShapeKind, Vec3};
 use crate::error::{HarnessError, Result};
 
 /// Resolution of the marched tests, in cell sizes: a level within this distance along the
@@ -135,6 +133,19 @@ impl Default for LeakOptions {
             solid_tolerance_cells: 0.25,
         }
     }
+}
+
+/// One body as the leak counter takes it: its geometry, and its grid for the cell size `h`
+/// (and for a mesh solid's depth, see the module doc).
+#[derive(Clone, Copy, Debug)]
+pub struct LeakBody<'a> {
+    /// A label for [`LeakCounter::leaked`].
+    pub name: &'a str,
+    /// The body's true geometry (world frame, metres).
+    pub geometry: &'a Geometry,
+    /// The body's distance field, generated from `geometry`; signed unless the geometry
+    /// is a shell.
+    pub grid: &'a SdfGrid,
 }
 
 /// Counts the particles that leak through each body over a run (see the module doc for
@@ -252,26 +263,13 @@ impl IdSet {
 }
 
 impl LeakCounter {
-    /// Builds the counter's geometry for each body: the analytic shape of its description,
-    /// or the triangles of its mesh, loaded from `base` joined with the body's mesh path.
-    /// `names` label the bodies in [`LeakCounter::leaked`], one per body.
-    ///
-    /// A mesh solid keeps a copy of its body's grid for its depth test.
+    /// Builds the counter's tests for each body from its geometry; a mesh's triangles are
+    /// copied and binned, and a mesh solid keeps a copy of its grid for its depth test.
     ///
     /// # Errors
-    /// [`HarnessError::Invalid`] for a count of names other than the count of bodies, a
-    /// tolerance that is negative or not finite, or a description that lacks a field its
-    /// kind needs or makes no shape (an inverted shell, a box shell with positive extent on
-    /// fewer than two axes, an open mesh as a solid, a solid whose grid is unsigned);
-    /// [`HarnessError::Io`] naming the mesh file when it cannot be read, and the errors of
-    /// [`crate::io::load_mesh`] for one that does not parse.
-    pub fn new(bodies: &[LoadedBody], names: &[String], base: &Path, options: LeakOptions) -> Result<Self> {
-        if names.len() != bodies.len() {
-            return Err(HarnessError::Invalid {
-                context: "leak counter".into(),
-                message: format!("{} names for {} bodies", names.len(), bodies.len()),
-            });
-        }
+    /// [`HarnessError::Invalid`] for a tolerance that is negative or not finite, or a
+    /// solid whose grid is unsigned.
+    pub fn new(bodies: &[LeakBody<'_>], options: LeakOptions) -> Result<Self> {
         let t = options.solid_tolerance_cells;
         if !(t.is_finite() && t >= 0.0) {
             return Err(HarnessError::Invalid {
@@ -281,11 +279,10 @@ impl LeakCounter {
         }
         let bodies = bodies
             .iter()
-            .zip(names)
-            .map(|(body, name)| {
+            .map(|body| {
                 Ok(BodyLeaks {
-                    name: name.clone(),
-                    check: Check::new(body, name, base, &options)?,
+                    name: body.name.to_string(),
+                    check: Check::new(body, &options)?,
                     leaked: IdSet::default(),
                 })
             })
@@ -380,127 +377,61 @@ impl LeakCounter {
 }
 
 impl Check {
-    fn new(body: &LoadedBody, name: &str, base: &Path, options: &LeakOptions) -> Result<Self> {
-        let desc = &body.desc;
-        let invalid = |message: String| HarnessError::Invalid {
-            context: format!("leak counter: body `{name}`"),
-            message,
-        };
-        if desc.shell && desc.invert {
-            return Err(invalid("a shell has no inside to invert".into()));
-        }
-        if !desc.shell && body.grid.kind() != FieldKind::Signed {
-            return Err(invalid("a solid needs a signed grid".into()));
+    fn new(body: &LeakBody<'_>, options: &LeakOptions) -> Result<Self> {
+        let side = body.geometry.side();
+        if side.is_solid() && body.grid.kind() != FieldKind::Signed {
+            return Err(HarnessError::Invalid {
+                context: format!("leak counter: body `{}`", body.name),
+                message: "a solid needs a signed grid".into(),
+            });
         }
         let h = body.grid.cell_size();
-        let sign = if desc.invert { -1.0 } else { 1.0 };
-        let s = &desc.shape;
-        let need = |v: Option<Vec3>, field: &str| {
-            v.map(|v| Point::from(v.0)).ok_or_else(|| {
-                invalid(format!(
-                    "field `shape.{field}` is required for a {:?} shape",
-                    s.kind
-                ))
-            })
+        let (shell, invert) = (side == Side::Shell, side == Side::Inverted);
+        let sign = if invert { -1.0 } else { 1.0 };
+        let shape = match body.geometry.surface() {
+            GeometrySurface::Shape(shape) => shape,
+            GeometrySurface::Mesh(mesh) => {
+                let surface = Surface::Mesh(Box::new(MeshSurface::new(mesh, side, body.grid, h)?));
+                return Ok(Self::with_surface(surface, shell, invert, h, options));
+            }
         };
-        let need_r = |v: Option<crate::body::Positive>, field: &str| {
-            v.map(|v| v.0).ok_or_else(|| {
-                invalid(format!(
-                    "field `shape.{field}` is required for a {:?} shape",
-                    s.kind
-                ))
-            })
+        // `Geometry` checked the shape: planes have a normal of finite, non-zero length,
+        // a shell box is flat on one axis at most, and a solid box on none.
+        let field = |convex: bool| Surface::Field {
+            shape: shape.clone(),
+            sign,
+            convex,
         };
-        let checked = |shape: Shape| -> Result<Shape> {
-            shape.validate().map_err(|e| invalid(e.to_string()))?;
-            Ok(shape)
-        };
-        let surface = match s.kind {
-            ShapeKind::Plane => {
-                let point = need(s.point, "point")?;
-                let normal = need(s.normal, "normal")?.coords;
-                let n = normal.norm();
-                if !(n > 0.0 && n.is_finite()) {
-                    return Err(invalid(format!("plane needs a non-zero normal, got {normal:?}")));
-                }
-                Surface::Plane {
-                    point,
-                    normal: normal * (sign / n),
-                }
-            }
-            ShapeKind::Sphere => {
-                let center = need(s.center, "center")?;
-                let radius = need_r(s.radius, "radius")?;
-                if desc.invert {
-                    Surface::Field {
-                        shape: checked(Shape::Sphere { center, radius })?,
-                        sign,
-                        convex: true,
-                    }
-                } else {
-                    Surface::Sphere { center, radius }
-                }
-            }
-            ShapeKind::Box if desc.shell => {
-                let (min, max) = (need(s.min, "min")?, need(s.max, "max")?);
-                if (0..3).any(|a| max[a] < min[a]) {
-                    return Err(invalid(format!(
-                        "box needs max >= min on every axis, got {min:?}..{max:?}"
-                    )));
-                }
-                let faces = box_faces(&min, &max);
-                if faces.is_empty() {
-                    return Err(invalid(
-                        "a box shell needs positive extent on at least two axes".into(),
-                    ));
-                }
-                Surface::Faces {
-                    faces,
-                    cuboid: Shape::Cuboid { min, max },
-                }
-            }
-            ShapeKind::Box => {
-                let (min, max) = (need(s.min, "min")?, need(s.max, "max")?);
-                let shape = checked(Shape::Cuboid { min, max })?;
-                if desc.invert {
-                    Surface::Field {
-                        shape,
-                        sign,
-                        convex: true,
-                    }
-                } else {
-                    Surface::Cuboid { min, max }
-                }
-            }
-            ShapeKind::Capsule | ShapeKind::Cylinder => {
-                let (a, b, radius) = (need(s.a, "a")?, need(s.b, "b")?, need_r(s.radius, "radius")?);
-                let shape = if s.kind == ShapeKind::Capsule {
-                    Shape::Capsule { a, b, radius }
-                } else {
-                    Shape::Cylinder { a, b, radius }
-                };
-                Surface::Field {
-                    shape: checked(shape)?,
-                    sign,
-                    convex: true,
-                }
-            }
-            ShapeKind::Torus => Surface::Field {
-                shape: checked(Shape::Torus {
-                    center: need(s.center, "center")?,
-                    axis: need(s.axis, "axis")?.coords,
-                    major_radius: need_r(s.major_radius, "major_radius")?,
-                    minor_radius: need_r(s.minor_radius, "minor_radius")?,
-                })?,
-                sign,
-                convex: false,
+        let surface = match shape {
+            Shape::Plane { point, normal } => Surface::Plane {
+                point: *point,
+                normal: normal * (sign / normal.norm()),
             },
-            ShapeKind::Mesh => Surface::Mesh(Box::new(MeshSurface::load(body, s, base, h, &invalid)?)),
+            Shape::Sphere { center, radius } if !invert => Surface::Sphere {
+                center: *center,
+                radius: *radius,
+            },
+            Shape::Cuboid { min, max } if shell => Surface::Faces {
+                faces: box_faces(min, max),
+                cuboid: shape.clone(),
+            },
+            Shape::Cuboid { min, max } if !invert => Surface::Cuboid { min: *min, max: *max },
+            Shape::Sphere { .. }
+            | Shape::Cuboid { .. }
+            | Shape::OrientedBox { .. }
+            | Shape::Capsule { .. }
+            | Shape::Cylinder { .. } => field(true),
+            Shape::Torus { .. } | Shape::Union(_) | Shape::Invert(_) => field(false),
         };
+        Ok(Self::with_surface(surface, shell, invert, h, options))
+    }
+
+    /// The constants of the tests, and the cull box.
+    fn with_surface(surface: Surface, shell: bool, invert: bool, h: Real, options: &LeakOptions) -> Self {
         let eps = MARCH_EPS_CELLS * h;
         // Everything a segment can meet lies in the shape's bounds, unless it is inverted.
         let bounds = match &surface {
-            _ if desc.invert => None,
+            _ if invert => None,
             Surface::Plane { .. } => None,
             Surface::Sphere { center, radius } => Some(Aabb::new(*center, *center).expanded(*radius)),
             Surface::Field { shape, .. } | Surface::Faces { cuboid: shape, .. } => shape.bounds(),
@@ -508,14 +439,14 @@ impl Check {
             Surface::Mesh(mesh) => Some(*mesh.bins.bounds()),
         }
         .map(|b| b.expanded(eps));
-        Ok(Self {
+        Self {
             surface,
             bounds,
-            shell: desc.shell,
+            shell,
             tol: options.solid_tolerance_cells * h,
             eps,
             h,
-        })
+        }
     }
 
     /// Whether the segment `p0`-`p1` leaks through this body.
@@ -888,31 +819,14 @@ impl Face {
 }
 
 impl MeshSurface {
-    fn load(
-        body: &LoadedBody,
-        shape: &ShapeDesc,
-        base: &Path,
-        h: Real,
-        invalid: &impl Fn(String) -> HarnessError,
-    ) -> Result<Self> {
-        let path = shape
-            .path
-            .as_ref()
-            .ok_or_else(|| invalid("field `shape.path` is required for a Mesh shape".into()))?;
-        let full = base.join(path);
-        let mesh = crate::io::load_mesh(&full)?;
-        let solid = !body.desc.shell;
-        if solid && !mesh.report().is_closed() {
-            return Err(invalid(format!(
-                "mesh {} is open ({} boundary edges) and cannot bound a solid",
-                full.display(),
-                mesh.report().boundary_edges
-            )));
-        }
+    /// The triangles of `mesh` with their normals out of the solid of `side`, binned by
+    /// the cell size `h`; a solid keeps a copy of `grid`.
+    fn new(mesh: &TriMesh, side: Side, grid: &SdfGrid, h: Real) -> Result<Self> {
+        let solid = side.is_solid();
         // Out of the solid: as wound for a closed mesh of positive volume, flipped for one
         // wound inside out, and flipped again for a container.
         let mut flip = solid && mesh.signed_volume() < 0.0;
-        if body.desc.invert {
+        if side == Side::Inverted {
             flip = !flip;
         }
         let triangles: Vec<[Point; 3]> = (0..mesh.triangles().len()).map(|t| mesh.triangle(t)).collect();
@@ -927,7 +841,7 @@ impl MeshSurface {
             bins: TriangleBins::new(&triangles, &mesh.bounds().expanded(0.5 * h), h, MAX_BINS_PER_AXIS)?,
             triangles,
             normals,
-            grid: solid.then(|| body.grid.clone()),
+            grid: solid.then(|| grid.clone()),
         })
     }
 
@@ -1017,11 +931,12 @@ impl MeshSurface {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::{BodyDesc, build_body, parse_body};
+    use crate::body::{BodyDesc, LoadedBody, build_body, parse_body};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use rstest::rstest;
     use sdf_grid::GridSpec;
+    use std::path::Path;
 
     fn p(x: Real, y: Real, z: Real) -> Point {
         Point::new(x, y, z)
@@ -1036,13 +951,10 @@ mod tests {
         body_in(json, Path::new("."))
     }
 
-    fn counter_in(bodies: &[LoadedBody], base: &Path) -> LeakCounter {
-        let names: Vec<String> = (0..bodies.len()).map(|k| format!("body{k}")).collect();
-        LeakCounter::new(bodies, &names, base, LeakOptions::default()).unwrap()
-    }
-
     fn counter(bodies: &[LoadedBody]) -> LeakCounter {
-        counter_in(bodies, Path::new("."))
+        let names: Vec<String> = (0..bodies.len()).map(|k| format!("body{k}")).collect();
+        let bodies: Vec<LeakBody> = bodies.iter().zip(&names).map(|(b, n)| b.leak_body(n)).collect();
+        LeakCounter::new(&bodies, LeakOptions::default()).unwrap()
     }
 
     /// Records one step of particles 0, 1, ... moving along `segments`.
@@ -1122,6 +1034,7 @@ mod tests {
         }
         LoadedBody {
             desc,
+            geometry: Geometry::new(GeometrySurface::Shape(rect), Side::Shell).unwrap(),
             grid: SdfGrid::from_values(spec, FieldKind::Unsigned, values).unwrap(),
         }
     }
@@ -1139,8 +1052,7 @@ mod tests {
         let desc = parse_body(MEMBRANE, Path::new("membrane.json")).unwrap();
         let built = build_body(desc.clone(), Path::new("."), Path::new("membrane.json")).unwrap();
         assert_eq!(built.grid.kind(), FieldKind::Unsigned);
-        let mut counter =
-            LeakCounter::new(&[built], &["m".into()], Path::new("."), LeakOptions::default()).unwrap();
+        let mut counter = LeakCounter::new(&[built.leak_body("m")], LeakOptions::default()).unwrap();
         let n = counter
             .record(&[0], &[p(0.0, 0.05, 0.0)], &[p(0.0, -0.05, 0.0)])
             .unwrap();
@@ -1331,7 +1243,7 @@ mod tests {
             r#"{"shape": {"kind": "mesh", "path": "cup.obj"}, "shell": true, "thickness": 0.01, "cell_size": 0.05}"#,
             &dir,
         );
-        let mut c = counter_in(&[cup], &dir);
+        let mut c = counter(&[cup]);
         assert_eq!(step(&mut c, &[(a, b)]), leaks);
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -1357,7 +1269,7 @@ mod tests {
             r#"{"shape": {"kind": "mesh", "path": "plate.obj"}, "cell_size": 0.02}"#,
             &dir,
         );
-        let mut c = counter_in(&[plate], &dir);
+        let mut c = counter(&[plate]);
         assert_eq!(step(&mut c, &[(a, b)]), leaks);
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -1365,14 +1277,14 @@ mod tests {
     #[test]
     fn closed_mesh_ball_depth_comes_from_the_grid() {
         let dir = temp_dir("ball");
-        let mesh = sdf_grid::TriMesh::icosphere(Point::origin(), 0.5, 3).unwrap();
+        let mesh = TriMesh::icosphere(Point::origin(), 0.5, 3).unwrap();
         mesh.write_obj(std::fs::File::create(dir.join("ball.obj")).unwrap())
             .unwrap();
         let ball = body_in(
             r#"{"shape": {"kind": "mesh", "path": "ball.obj"}, "cell_size": 0.02}"#,
             &dir,
         );
-        let mut c = counter_in(&[ball], &dir);
+        let mut c = counter(&[ball]);
         let segments = [
             // Resting on top, in deep, deep inside all along, far away.
             (p(0.0, 0.5, 0.0), p(0.005, 0.5, 0.0)),
@@ -1421,7 +1333,7 @@ mod tests {
     fn random_segments_against_shells_match_dense_sampling(#[case] shape: &str) {
         let json = format!(r#"{{"shape": {shape}, "shell": true, "thickness": 0.01, "cell_size": 0.05}}"#);
         let shell = body(&json);
-        let exact = match Check::new(&shell, "s", Path::new("."), &LeakOptions::default())
+        let exact = match Check::new(&shell.leak_body("s"), &LeakOptions::default())
             .unwrap()
             .surface
         {
@@ -1526,7 +1438,8 @@ mod tests {
         0.3
     )]
     fn solid_boxes_in_closed_form_match_the_march(#[case] json: &str, #[case] reach: Real) {
-        let check = Check::new(&body(json), "box", Path::new("."), &LeakOptions::default()).unwrap();
+        let solid = body(json);
+        let check = Check::new(&solid.leak_body("box"), &LeakOptions::default()).unwrap();
         let Surface::Cuboid { min, max } = check.surface else {
             panic!("a solid box is tested in closed form");
         };
@@ -1622,45 +1535,25 @@ mod tests {
 
     #[test]
     fn bad_input_is_refused_without_panics() {
-        let bodies = [body(PLATE)];
-        let names = vec!["plate".to_string()];
-        let mut c = LeakCounter::new(&bodies, &names, Path::new("."), LeakOptions::default()).unwrap();
+        let (plate, sheet) = (body(PLATE), membrane());
+        let mut c = LeakCounter::new(&[plate.leak_body("plate")], LeakOptions::default()).unwrap();
         let a = p(0.0, 0.05, 0.0);
         assert!(c.record(&[0, 1], &[a], &[a]).is_err());
         let nan = p(Real::NAN, 0.0, 0.0);
         assert_eq!(c.record(&[0, 1], &[nan, a], &[a, nan]).unwrap(), 0);
-        assert!(LeakCounter::new(&bodies, &[], Path::new("."), LeakOptions::default()).is_err());
         let bad = LeakOptions {
             solid_tolerance_cells: -1.0,
         };
-        assert!(LeakCounter::new(&bodies, &names, Path::new("."), bad).is_err());
-        let mut inverted_shell = membrane();
-        inverted_shell.desc.invert = true;
-        assert!(LeakCounter::new(&[inverted_shell], &names, Path::new("."), LeakOptions::default()).is_err());
-        let mut line = membrane();
-        line.desc.shape.max = Some(Vec3([0.5, 0.0, -0.5]));
-        let e = LeakCounter::new(&[line], &names, Path::new("."), LeakOptions::default())
+        assert!(LeakCounter::new(&[plate.leak_body("plate")], bad).is_err());
+        // A solid's depth needs a sign: an unsigned grid is refused.
+        let unsigned = LeakBody {
+            grid: &sheet.grid,
+            ..plate.leak_body("plate")
+        };
+        let e = LeakCounter::new(&[unsigned], LeakOptions::default())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("two axes"), "{e}");
-    }
-
-    #[test]
-    fn unreadable_mesh_is_an_io_error_naming_it() {
-        let dir = cup_dir();
-        let cup = body_in(
-            r#"{"shape": {"kind": "mesh", "path": "cup.obj"}, "shell": true, "thickness": 0.01, "cell_size": 0.05}"#,
-            &dir,
-        );
-        let names = vec!["cup".to_string()];
-        let missing = dir.join("elsewhere");
-        let e = LeakCounter::new(&[cup], &names, &missing, LeakOptions::default()).unwrap_err();
-        assert!(
-            matches!(&e, HarnessError::Io { path, .. } if path == &missing.join("cup.obj")),
-            "{e}"
-        );
-        assert!(e.to_string().contains("cup.obj"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(e.contains("signed grid") && e.contains("plate"), "{e}");
     }
 
     #[test]
@@ -1706,7 +1599,7 @@ mod tests {
                 .build()
                 .unwrap();
             pool.install(|| {
-                let mut c = counter_in(&bodies, &dir);
+                let mut c = counter(&bodies);
                 let new = c.record(&ids, &previous, &current).unwrap();
                 (new, c.leaked_ids())
             })

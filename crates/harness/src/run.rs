@@ -200,7 +200,13 @@ pub fn run(
     })?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
-    let counter = LeakCounter::new(&scene.bodies, &scene.names, &scene.base, LeakOptions::default())?;
+    let bodies: Vec<_> = scene
+        .bodies
+        .iter()
+        .zip(&scene.names)
+        .map(|(b, n)| b.leak_body(n))
+        .collect();
+    let counter = LeakCounter::new(&bodies, LeakOptions::default())?;
     let projected = sim.prepare()?;
     let state = RunState {
         scene_crc: crc32fast::hash(scene.text.as_bytes()),
@@ -255,7 +261,13 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         context: checkpoint_path.display().to_string(),
         message: e.to_string(),
     })?;
-    let mut counter = LeakCounter::new(&scene.bodies, &scene.names, &scene.base, LeakOptions::default())?;
+    let bodies: Vec<_> = scene
+        .bodies
+        .iter()
+        .zip(&scene.names)
+        .map(|(b, n)| b.leak_body(n))
+        .collect();
+    let mut counter = LeakCounter::new(&bodies, LeakOptions::default())?;
     counter.restore(std::mem::take(&mut state.leaked_ids))?;
     state.resumed += 1;
     let mut runner = Runner {

@@ -25,6 +25,7 @@
 pub mod cache;
 pub mod error;
 pub mod generate;
+pub mod geometry;
 pub mod grid;
 pub mod math;
 pub mod mesh;
@@ -32,6 +33,7 @@ pub mod query;
 pub mod shape;
 
 pub use error::{Result, SdfError};
+pub use geometry::{Geometry, Side, Surface};
 pub use grid::{DEFAULT_MEMORY_LIMIT, FieldKind, GridSpec, SdfGrid};
 pub use mesh::{MeshReport, TriMesh};
 pub use query::DistanceGradient;

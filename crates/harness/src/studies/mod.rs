@@ -114,7 +114,13 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: CollisionChoice, probe: Option<
     let duration = scene.scene.duration.0;
     let mut sim = scene.build()?;
     sim.track_motion(true);
-    let mut counter = LeakCounter::new(&scene.bodies, &scene.names, &scene.base, LeakOptions::default())?;
+    let bodies: Vec<_> = scene
+        .bodies
+        .iter()
+        .zip(&scene.names)
+        .map(|(b, n)| b.leak_body(n))
+        .collect();
+    let mut counter = LeakCounter::new(&bodies, LeakOptions::default())?;
     sim.prepare()?;
     let mut samples = Vec::new();
     let mut emitted = 0u64;
