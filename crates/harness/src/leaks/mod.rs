@@ -49,18 +49,20 @@
 //!   the same axis on opposite sides (an end inside stands in with its nearest face). It
 //!   agrees with the march below on random segments (a unit test), and costs a few
 //!   divisions instead of a march along particles resting on its face.
-//! - **Capsule, cylinder, torus (and box and sphere containers):** `sdf_grid::Shape::distance`
-//!   is the exact Euclidean signed distance for each of them (distance to the axis segment
-//!   minus the radius; the 2D rectangle distance in (radial, axial) coordinates; the
-//!   distance to the ring minus the tube radius), hence 1-Lipschitz. Levels are found by
+//! - **Capsule, cylinder, torus, oriented box, union (and box and sphere containers):**
+//!   `sdf_grid::Shape::distance` is the exact Euclidean signed distance for each of them
+//!   (distance to the axis segment minus the radius; the 2D rectangle distance in (radial,
+//!   axial) coordinates; the distance to the ring minus the tube radius; the box distance
+//!   in the box's frame), hence 1-Lipschitz; a union's is the least of its members', also
+//!   1-Lipschitz, and inside an overlap it understates the depth. Levels are found by
 //!   sphere tracing along the segment: each step is the current distance to the level
 //!   (`0` for a closed shell, `-tol` for a depth), which no point within it can cross, and
 //!   the level counts as reached within `1e-6 h`. A shell whose ends have different signs
-//!   is met without a march; a container of a convex shape (every kind but the torus) has
-//!   its deepest point at an end. Passages are marched by steps of `max(|φ|, 0.01 h)`, the
-//!   crossings located by bisection to `1e-6 h` and their normals taken by central
-//!   differences: a part of a solid thinner than `0.01 h` may be passed unseen (no
-//!   analytic body the grid can represent is that thin).
+//!   is met without a march; a container of a convex shape (every kind but the torus and
+//!   the union) has its deepest point at an end. Passages are marched by steps of
+//!   `max(|φ|, 0.01 h)`, the crossings located by bisection to `1e-6 h` and their normals
+//!   taken by central differences: a part of a solid thinner than `0.01 h` may be passed
+//!   unseen (no analytic body the grid can represent is that thin).
 //! - **Mesh:** the mesh's triangles, binned in a uniform grid of cells at least
 //!   `h` wide (at most 128 per axis), each triangle in every bin its bounding box touches.
 //!   A shell leaks when the segment hits a triangle (Möller–Trumbore, with a `1e-9`
@@ -391,6 +393,7 @@ impl Check {
             | Shape::OrientedBox { .. }
             | Shape::Capsule { .. }
             | Shape::Cylinder { .. } => field(true),
+            // Not convex, or not known to be (`Geometry` refuses a complement at the top).
             Shape::Torus { .. } | Shape::Union(_) | Shape::Invert(_) => field(false),
         };
         Ok(Self::with_kernel(kernel, shell, invert, h, options))

@@ -6,6 +6,7 @@ use crate::body::{BodyDesc, LoadedBody, build_body, parse_body};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rstest::rstest;
+use sdf_grid::generate::sample_shape;
 use sdf_grid::{GridSpec, TriMesh};
 use std::path::Path;
 
@@ -395,6 +396,26 @@ fn dense_meets(phi: &impl Fn(&Point) -> Real, a: &Point, b: &Point) -> Option<bo
     }
 }
 
+/// 2000 segments up to 0.3 m long, starting in the cube of half-width 0.8 m.
+fn random_segments(seed: u64) -> Vec<(Point, Point)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..2000)
+        .map(|_| {
+            let a = p(
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+            );
+            let d = Vector::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            (a, a + d * rng.random_range(0.0..0.3))
+        })
+        .collect()
+}
+
 #[rstest]
 #[case::box_(r#"{"kind": "box", "min": [-0.5, -0.3, -0.4], "max": [0.5, 0.3, 0.4]}"#)]
 #[case::sphere(r#"{"kind": "sphere", "center": [0.1, 0, 0], "radius": 0.45}"#)]
@@ -413,22 +434,7 @@ fn random_segments_against_shells_match_dense_sampling(#[case] shape: &str) {
         Kernel::Sphere { center, radius } => Shape::Sphere { center, radius },
         other => panic!("unexpected {other:?}"),
     };
-    let mut rng = ChaCha8Rng::seed_from_u64(42);
-    let segments: Vec<(Point, Point)> = (0..2000)
-        .map(|_| {
-            let a = p(
-                rng.random_range(-0.8..0.8),
-                rng.random_range(-0.8..0.8),
-                rng.random_range(-0.8..0.8),
-            );
-            let d = Vector::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            (a, a + d * rng.random_range(0.0..0.3))
-        })
-        .collect();
+    let segments = random_segments(42);
     let mut c = counter(&[shell]);
     let total = step(&mut c, &segments);
     let leaked = &c.leaked_ids()[0];
@@ -443,6 +449,65 @@ fn random_segments_against_shells_match_dense_sampling(#[case] shape: &str) {
     }
     assert_eq!(met, total);
     assert!(met > 40 && unclear < 10, "met {met}, unclear {unclear}");
+}
+
+/// Shapes that no description makes, an oriented box and a union, are marched like the
+/// others: a shell leaks where dense sampling meets it; a solid where the samples go
+/// deeper than the tolerance, and never where they stay outside.
+#[rstest]
+#[case::oriented_box(Shape::OrientedBox {
+    center: p(0.05, 0.0, 0.0),
+    half_extents: Vector::new(0.4, 0.25, 0.3),
+    rotation: sdf_grid::math::na::UnitQuaternion::from_euler_angles(0.3, -0.2, 0.5),
+})]
+#[case::union(Shape::Union(vec![
+    Shape::Sphere { center: p(-0.2, 0.0, 0.0), radius: 0.35 },
+    Shape::Capsule { a: p(0.0, -0.3, 0.0), b: p(0.4, 0.3, 0.1), radius: 0.15 },
+]))]
+fn shapes_beyond_the_descriptions_are_marched(#[case] shape: Shape) {
+    let h = 0.05;
+    let spec = GridSpec::covering(&shape.bounds().unwrap().expanded(0.3), h).unwrap();
+    let signed = sample_shape(&shape, spec).unwrap();
+    let values = signed.values().iter().map(|v| v.abs()).collect();
+    let unsigned = SdfGrid::from_values(spec, FieldKind::Unsigned, values).unwrap();
+    let shell = Geometry::new(Surface::Shape(shape.clone()), Side::Shell).unwrap();
+    let solid = Geometry::new(Surface::Shape(shape.clone()), Side::Solid).unwrap();
+    let bodies = [
+        LeakBody {
+            name: "shell",
+            geometry: &shell,
+            grid: &unsigned,
+        },
+        LeakBody {
+            name: "solid",
+            geometry: &solid,
+            grid: &signed,
+        },
+    ];
+    let mut c = LeakCounter::new(&bodies, LeakOptions::default()).unwrap();
+    let segments = random_segments(43);
+    step(&mut c, &segments);
+    let leaked = c.leaked_ids();
+    let counted = |body: usize, i: usize| leaked[body].binary_search(&(i as u32)).is_ok();
+    let tol = LeakOptions::default().solid_tolerance_cells * h;
+    let (mut unclear, mut deep) = (0, 0);
+    for (i, (a, b)) in segments.iter().enumerate() {
+        match dense_meets(&|q: &Point| shape.distance(q), a, b) {
+            Some(m) => assert_eq!(counted(0, i), m, "shell, segment {i}: {a:?} -> {b:?}"),
+            None => unclear += 1,
+        }
+        let spacing = (b - a).norm() / 5000.0;
+        let least = (0..=5000)
+            .map(|k| shape.distance(&(a + (b - a) * (k as Real / 5000.0))))
+            .fold(Real::INFINITY, Real::min);
+        if least < -tol - spacing {
+            assert!(counted(1, i), "solid, segment {i} reaches {least}");
+            deep += 1;
+        } else if least > spacing {
+            assert!(!counted(1, i), "solid, segment {i} stays {least} outside");
+        }
+    }
+    assert!(leaked[0].len() > 40 && unclear < 10 && deep > 40, "{leaked:?}");
 }
 
 #[test]
@@ -468,6 +533,22 @@ fn marched_distances_are_one_lipschitz() {
             min: p(-0.5, -0.3, -0.4),
             max: p(0.5, 0.3, 0.4),
         },
+        Shape::OrientedBox {
+            center: p(0.05, 0.0, 0.0),
+            half_extents: Vector::new(0.4, 0.25, 0.3),
+            rotation: sdf_grid::math::na::UnitQuaternion::from_euler_angles(0.3, -0.2, 0.5),
+        },
+        Shape::Union(vec![
+            Shape::Sphere {
+                center: p(-0.2, 0.0, 0.0),
+                radius: 0.35,
+            },
+            Shape::Capsule {
+                a: p(0.0, -0.3, 0.0),
+                b: p(0.4, 0.3, 0.1),
+                radius: 0.15,
+            },
+        ]),
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for s in &shapes {
