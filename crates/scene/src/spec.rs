@@ -29,7 +29,7 @@ use fluid_walls::{SdfWalls, Wall};
 use sph_core::{Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep};
 
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
-use crate::error::{Result, SceneError as HarnessError};
+use crate::error::{Result, SceneError};
 use crate::frames::FrameFormat;
 use crate::locate::locate;
 use crate::mode::Mode;
@@ -258,10 +258,10 @@ impl LoadedScene {
     /// Reads and checks a scene file.
     ///
     /// # Errors
-    /// [`HarnessError::Io`] for an unreadable file, [`HarnessError::Json`] with the line of
+    /// [`SceneError::Io`] for an unreadable file, [`SceneError::Json`] with the line of
     /// the fault for anything wrong inside it.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|error| HarnessError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Io {
             path: path.to_path_buf(),
             error,
         })?;
@@ -283,7 +283,7 @@ impl LoadedScene {
         let scene: Scene = parse_json(&text, source)?;
         let fault = |path: &str, message: String| {
             let (line, column) = locate(&text, path).unwrap_or((1, 1));
-            HarnessError::Json {
+            SceneError::Json {
                 path: source.to_path_buf(),
                 line,
                 column,
@@ -500,11 +500,11 @@ impl LoadedScene {
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
         let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
-        let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| HarnessError::Invalid {
+        let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| SceneError::Invalid {
             context: format!("{}: bodies", self.source.display()),
             message: e.to_string(),
         })?;
-        let solver = sc.solver.build().map_err(|e| HarnessError::Invalid {
+        let solver = sc.solver.build().map_err(|e| SceneError::Invalid {
             context: format!("{}: solver", self.source.display()),
             message: e.to_string(),
         })?;
@@ -524,10 +524,10 @@ impl LoadedScene {
     /// back into the same scene.
     ///
     /// # Errors
-    /// [`HarnessError::Invalid`] for a step that is not positive and finite, or that would
+    /// [`SceneError::Invalid`] for a step that is not positive and finite, or that would
     /// take more than [`MAX_STEPS`] steps over the duration.
     pub fn with_step_and_mode(&self, dt: Real, mode: Mode) -> Result<Self> {
-        let invalid = |message: String| HarnessError::Invalid {
+        let invalid = |message: String| SceneError::Invalid {
             context: format!("{}: time_step.fixed", self.source.display()),
             message,
         };
@@ -580,9 +580,9 @@ fn emitter(e: &EmitterDesc) -> Emitter {
 
 /// A body's build error, placed at the body's line; the inner message keeps its own file
 /// (a mesh) and field.
-fn body_fault(fault: &impl Fn(&str, String) -> HarnessError, path: &str, e: HarnessError) -> HarnessError {
+fn body_fault(fault: &impl Fn(&str, String) -> SceneError, path: &str, e: SceneError) -> SceneError {
     match e {
-        HarnessError::Invalid { context, message } => {
+        SceneError::Invalid { context, message } => {
             let field = context
                 .split_once("field `")
                 .and_then(|(_, f)| f.strip_suffix('`'))
@@ -590,7 +590,7 @@ fn body_fault(fault: &impl Fn(&str, String) -> HarnessError, path: &str, e: Harn
                 .unwrap_or_else(|| path.to_string());
             fault(&field, message)
         }
-        HarnessError::Io { .. } | HarnessError::Sdf { .. } | HarnessError::UnknownMeshFormat(_) => {
+        SceneError::Io { .. } | SceneError::Sdf { .. } | SceneError::UnknownMeshFormat(_) => {
             fault(&format!("{path}.shape.path"), e.to_string())
         }
         other => fault(path, other.to_string()),
