@@ -301,10 +301,7 @@ pub fn parse_body(text: &str, source: &Path) -> Result<BodyDesc> {
     let desc: BodyDesc = parse_json(text, source)?;
     desc.shape
         .check()
-        .map_err(|(field, message)| SceneError::Invalid {
-            context: format!("{}: field `{field}`", source.display()),
-            message,
-        })?;
+        .map_err(|(field, message)| SceneError::invalid_field(source.display(), field, message))?;
     Ok(desc)
 }
 
@@ -324,11 +321,8 @@ fn json_error(path: &Path, e: serde_path_to_error::Error<serde_json::Error>) -> 
         path: path.to_path_buf(),
         line: inner.line(),
         column: inner.column(),
-        message: if field == "." {
-            message.to_string()
-        } else {
-            format!("field `{field}`: {message}")
-        },
+        field: (field != ".").then_some(field),
+        message: message.to_string(),
     }
 }
 
@@ -354,10 +348,7 @@ pub fn load_body(path: &Path) -> Result<LoadedBody> {
 /// [`SceneError::Sdf`] naming the mesh file, or [`SceneError::Grid`], when its grid
 /// cannot be built.
 pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBody> {
-    let invalid = |field: &str, message: String| SceneError::Invalid {
-        context: format!("{}: field `{field}`", source.display()),
-        message,
-    };
+    let invalid = |field: &str, message: String| SceneError::invalid_field(source.display(), field, message);
     let (geometry, mesh_file) = geometry(&desc, base, &invalid)?;
     let h = desc.cell_size.0;
     let margin = default_margin(&desc);

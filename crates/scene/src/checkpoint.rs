@@ -50,7 +50,9 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
         run,
     };
     let json = serde_json::to_vec(&header).map_err(|e| SceneError::Invalid {
-        context: path.display().to_string(),
+        input: path.display().to_string(),
+        line: None,
+        field: None,
         message: format!("cannot encode the checkpoint header: {e}"),
     })?;
     let n = snapshot.positions.len();
@@ -101,7 +103,9 @@ pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)
         error,
     })?;
     let bad = |message: String| SceneError::Invalid {
-        context: path.display().to_string(),
+        input: path.display().to_string(),
+        line: None,
+        field: None,
         message,
     };
     if bytes.len() < MAGIC.len() + 4 + 8 + 4 || &bytes[..MAGIC.len()] != MAGIC {

@@ -93,7 +93,9 @@ impl DamBreak {
         let far = self.block_origin.coords + extent;
         if (0..3).any(|k| self.block_origin[k] < 0.0 || far[k] > self.container[k]) {
             return Err(SceneError::Invalid {
-                context: "dam break".into(),
+                input: "dam break".into(),
+                line: None,
+                field: None,
                 message: format!(
                     "a block of {extent:?} m does not fit the container {:?} m",
                     self.container

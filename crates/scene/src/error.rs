@@ -34,8 +34,9 @@ pub enum SceneError {
     /// A file whose name says neither OBJ nor STL.
     #[error("{}: unknown mesh format (expected a .obj or .stl file)", .0.display())]
     UnknownMeshFormat(PathBuf),
-    /// A JSON document that does not parse or does not match its schema.
-    #[error("{}:{line}:{column}: {message}", path.display())]
+    /// A JSON document that does not parse, does not match its schema, or holds a value
+    /// that a later check refuses.
+    #[error("{}:{line}:{column}: {}{message}", path.display(), in_field(field.as_deref()))]
     Json {
         /// The file.
         path: PathBuf,
@@ -43,17 +44,58 @@ pub enum SceneError {
         line: usize,
         /// 1-based column of the fault.
         column: usize,
+        /// The JSON path of the field at fault (`bodies[0].shape.radius`), if it is inside
+        /// one.
+        field: Option<String>,
         /// What is wrong.
         message: String,
     },
     /// An input that parsed but makes no sense.
-    #[error("{context}: {message}")]
+    #[error("{input}{}: {}{message}", at_line(*line), in_field(field.as_deref()))]
     Invalid {
-        /// The file and field, or the argument.
-        context: String,
+        /// The file, or the value or argument, at fault (`IN.csv`, `leak counter`).
+        input: String,
+        /// 1-based line in the file, where the fault has one.
+        line: Option<usize>,
+        /// The field at fault: a JSON path, a CSV column, an option.
+        field: Option<String>,
         /// What is wrong.
         message: String,
     },
+}
+
+impl SceneError {
+    /// An [`SceneError::Invalid`] of `input` at no particular line or field.
+    pub fn invalid(input: impl std::fmt::Display, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            input: input.to_string(),
+            line: None,
+            field: None,
+            message: message.into(),
+        }
+    }
+
+    /// An [`SceneError::Invalid`] of the field `field` of `input`.
+    pub fn invalid_field(
+        input: impl std::fmt::Display,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            input: input.to_string(),
+            line: None,
+            field: Some(field.into()),
+            message: message.into(),
+        }
+    }
+}
+
+fn at_line(line: Option<usize>) -> String {
+    line.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+fn in_field(field: Option<&str>) -> String {
+    field.map(|f| format!("field `{f}`: ")).unwrap_or_default()
 }
 
 /// The crate's result alias.

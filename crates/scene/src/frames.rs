@@ -81,7 +81,9 @@ impl FrameData<'_> {
         for (name, len) in lengths {
             if len != n {
                 return Err(SceneError::Invalid {
-                    context: context.display().to_string(),
+                    input: context.display().to_string(),
+                    line: None,
+                    field: None,
                     message: format!(
                         "frame data has {n} positions but {len} {name}: every particle needs one of each"
                     ),
@@ -145,7 +147,9 @@ fn f32_triples<'a, T: 'a>(items: &'a [T], get: impl Fn(&T) -> [f64; 3]) -> Vec<f
 fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
     let n = data.positions.len();
     let count = u32::try_from(n).map_err(|_| SceneError::Invalid {
-        context: path.display().to_string(),
+        input: path.display().to_string(),
+        line: None,
+        field: None,
         message: format!("{n} particles are more than a VTK file can index"),
     })?;
     // One vertex cell per particle: `1 i` for particle `i`.
@@ -188,7 +192,9 @@ fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
     // error would only say which section failed).
     let mut bytes = Vec::new();
     vtk.write_legacy(&mut bytes).map_err(|e| SceneError::Invalid {
-        context: path.display().to_string(),
+        input: path.display().to_string(),
+        line: None,
+        field: None,
         message: format!("cannot encode VTK: {e}"),
     })?;
     write_atomic(path, |w| w.write_all(&bytes).map_err(|e| io_error(path, e)))

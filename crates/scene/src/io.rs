@@ -83,7 +83,9 @@ pub fn write_string(path: &Path, text: &str) -> Result<()> {
 /// Writes a value as pretty JSON atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(|e| SceneError::Invalid {
-        context: path.display().to_string(),
+        input: path.display().to_string(),
+        line: None,
+        field: None,
         message: format!("cannot encode JSON: {e}"),
     })?;
     write_string(path, &(text + "\n"))
@@ -114,7 +116,9 @@ mod tests {
         let r = write_atomic(&p, |w| {
             w.write_all(b"half").unwrap();
             Err(SceneError::Invalid {
-                context: "test".into(),
+                input: "test".into(),
+                line: None,
+                field: None,
                 message: "stop".into(),
             })
         });

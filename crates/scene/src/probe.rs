@@ -25,8 +25,10 @@ const IN_HEADER: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
 /// Parses `x,y,z,vx,vy,vz` rows; `source` names the file in errors, which give the line
 /// and the field.
 pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
-    let fault = |line: usize, message: String| SceneError::Invalid {
-        context: format!("{}:{line}", source.display()),
+    let fault = |line: usize, field: Option<&str>, message: String| SceneError::Invalid {
+        input: source.display().to_string(),
+        line: Some(line),
+        field: field.map(str::to_string),
         message,
     };
     let mut lines = text.lines().enumerate();
@@ -35,6 +37,7 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
     if names != IN_HEADER {
         return Err(fault(
             1,
+            None,
             format!(
                 "header must be `{}`, got `{}`",
                 IN_HEADER.join(","),
@@ -50,15 +53,15 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
         }
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         if cells.len() != 6 {
-            return Err(fault(n, format!("expected 6 fields, got {}", cells.len())));
+            return Err(fault(n, None, format!("expected 6 fields, got {}", cells.len())));
         }
         let mut v = [0.0; 6];
         for (k, cell) in cells.iter().enumerate() {
             let x: Real = cell
                 .parse()
-                .map_err(|_| fault(n, format!("field `{}`: `{cell}` is not a number", IN_HEADER[k])))?;
+                .map_err(|_| fault(n, Some(IN_HEADER[k]), format!("`{cell}` is not a number")))?;
             if !x.is_finite() {
-                return Err(fault(n, format!("field `{}`: {x} is not finite", IN_HEADER[k])));
+                return Err(fault(n, Some(IN_HEADER[k]), format!("{x} is not finite")));
             }
             v[k] = x;
         }
@@ -88,10 +91,7 @@ pub fn collide(
             Particles::new(&mut particles.positions, &mut particles.velocities).with_hits(&mut hits),
             dt,
         )
-        .map_err(|e| SceneError::Invalid {
-            context: "collision step".into(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| SceneError::invalid("collision step", e.to_string()))?;
     Ok((hits, report))
 }
 

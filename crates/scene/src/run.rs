@@ -200,13 +200,7 @@ pub fn run(
     })?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
-    let bodies: Vec<_> = scene
-        .bodies
-        .iter()
-        .zip(&scene.names)
-        .map(|(b, n)| b.leak_body(n))
-        .collect();
-    let counter = LeakCounter::new(&bodies, LeakOptions::default())?;
+    let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
     let state = RunState {
         scene_crc: crc32fast::hash(scene.text.as_bytes()),
@@ -247,7 +241,9 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
     let (snapshot, mut state): (_, RunState) = crate::checkpoint::read(&checkpoint_path)?;
     if crc32fast::hash(text.as_bytes()) != state.scene_crc {
         return Err(SceneError::Invalid {
-            context: scene_path.display().to_string(),
+            input: scene_path.display().to_string(),
+            line: None,
+            field: None,
             message: format!(
                 "the scene changed since {} was written; start a new run instead",
                 checkpoint_path.display()
@@ -258,16 +254,12 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
     let mut sim = scene.build()?;
     sim.track_motion(true);
     sim.restore(snapshot).map_err(|e| SceneError::Invalid {
-        context: checkpoint_path.display().to_string(),
+        input: checkpoint_path.display().to_string(),
+        line: None,
+        field: None,
         message: e.to_string(),
     })?;
-    let bodies: Vec<_> = scene
-        .bodies
-        .iter()
-        .zip(&scene.names)
-        .map(|(b, n)| b.leak_body(n))
-        .collect();
-    let mut counter = LeakCounter::new(&bodies, LeakOptions::default())?;
+    let mut counter = scene.leak_counter(LeakOptions::default())?;
     counter.restore(std::mem::take(&mut state.leaked_ids))?;
     state.resumed += 1;
     let mut runner = Runner {
@@ -303,7 +295,9 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
     }
     if !overwrite {
         return Err(SceneError::Invalid {
-            context: out.display().to_string(),
+            input: out.display().to_string(),
+            line: None,
+            field: None,
             message:
                 "holds an earlier run; resume it with --resume, choose another --out, or pass --overwrite"
                     .into(),

@@ -31,6 +31,7 @@ use sph_core::{Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, Si
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
 use crate::error::{Result, SceneError};
 use crate::frames::FrameFormat;
+use crate::leaks::{LeakCounter, LeakOptions};
 use crate::locate::locate;
 use crate::mode::Mode;
 use crate::solver::SolverChoice;
@@ -287,7 +288,8 @@ impl LoadedScene {
                 path: source.to_path_buf(),
                 line,
                 column,
-                message: format!("field `{path}`: {message}"),
+                field: Some(path.to_string()),
+                message,
             }
         };
         let s = scene.spacing.0;
@@ -500,14 +502,12 @@ impl LoadedScene {
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
         let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
-        let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| SceneError::Invalid {
-            context: format!("{}: bodies", self.source.display()),
-            message: e.to_string(),
-        })?;
-        let solver = sc.solver.build().map_err(|e| SceneError::Invalid {
-            context: format!("{}: solver", self.source.display()),
-            message: e.to_string(),
-        })?;
+        let walls = SdfWalls::new(walls, sc.collision.build())
+            .map_err(|e| SceneError::invalid_field(self.source.display(), "bodies", e.to_string()))?;
+        let solver = sc
+            .solver
+            .build()
+            .map_err(|e| SceneError::invalid_field(self.source.display(), "solver", e.to_string()))?;
         let mut sim = Simulation::new(self.config(), solver, Box::new(walls))?;
         for b in &sc.fluid {
             sim.add_block(&Bounds::new(b.min.point(), b.max.point()), b.velocity.vector())?;
@@ -516,6 +516,21 @@ impl LoadedScene {
             sim.add_emitter(emitter(e))?;
         }
         Ok(sim)
+    }
+
+    /// A leak counter over the scene's bodies, each judged against its true geometry and
+    /// named as the scene names it.
+    ///
+    /// # Errors
+    /// As [`LeakCounter::new`].
+    pub fn leak_counter(&self, options: LeakOptions) -> Result<LeakCounter> {
+        let bodies: Vec<_> = self
+            .bodies
+            .iter()
+            .zip(&self.names)
+            .map(|(b, n)| b.leak_body(n))
+            .collect();
+        LeakCounter::new(&bodies, options)
     }
 
     /// The same scene at the fixed step `dt` (seconds) with the collision mode `mode`, and
@@ -527,10 +542,8 @@ impl LoadedScene {
     /// [`SceneError::Invalid`] for a step that is not positive and finite, or that would
     /// take more than [`MAX_STEPS`] steps over the duration.
     pub fn with_step_and_mode(&self, dt: Real, mode: Mode) -> Result<Self> {
-        let invalid = |message: String| SceneError::Invalid {
-            context: format!("{}: time_step.fixed", self.source.display()),
-            message,
-        };
+        let invalid =
+            |message: String| SceneError::invalid_field(self.source.display(), "time_step.fixed", message);
         let step = Positive::try_from(dt).map_err(invalid)?;
         let steps = self.scene.duration.0 / dt;
         if steps > MAX_STEPS {
@@ -582,12 +595,8 @@ fn emitter(e: &EmitterDesc) -> Emitter {
 /// (a mesh) and field.
 fn body_fault(fault: &impl Fn(&str, String) -> SceneError, path: &str, e: SceneError) -> SceneError {
     match e {
-        SceneError::Invalid { context, message } => {
-            let field = context
-                .split_once("field `")
-                .and_then(|(_, f)| f.strip_suffix('`'))
-                .map(|f| format!("{path}.{f}"))
-                .unwrap_or_else(|| path.to_string());
+        SceneError::Invalid { field, message, .. } => {
+            let field = field.map_or_else(|| path.to_string(), |f| format!("{path}.{f}"));
             fault(&field, message)
         }
         SceneError::Io { .. } | SceneError::Sdf { .. } | SceneError::UnknownMeshFormat(_) => {

@@ -19,7 +19,7 @@ pub mod stability_modes;
 use std::path::Path;
 use std::time::Instant;
 
-use scene::leaks::{LeakCounter, LeakOptions};
+use scene::leaks::LeakOptions;
 use scene::{LoadedScene, Mode};
 use sph_core::{Bounds, Fluid, Real, SphError};
 
@@ -114,13 +114,7 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
     let duration = scene.scene.duration.0;
     let mut sim = scene.build()?;
     sim.track_motion(true);
-    let bodies: Vec<_> = scene
-        .bodies
-        .iter()
-        .zip(&scene.names)
-        .map(|(b, n)| b.leak_body(n))
-        .collect();
-    let mut counter = LeakCounter::new(&bodies, LeakOptions::default())?;
+    let mut counter = scene.leak_counter(LeakOptions::default())?;
     sim.prepare()?;
     let mut samples = Vec::new();
     let mut emitted = 0u64;

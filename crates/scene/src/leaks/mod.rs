@@ -245,7 +245,9 @@ impl LeakCounter {
         let t = options.solid_tolerance_cells;
         if !(t.is_finite() && t >= 0.0) {
             return Err(SceneError::Invalid {
-                context: "leak counter: solid_tolerance_cells".into(),
+                input: "leak counter".into(),
+                line: None,
+                field: Some("solid_tolerance_cells".into()),
                 message: format!("expected a finite number >= 0, got {t}"),
             });
         }
@@ -277,7 +279,9 @@ impl LeakCounter {
     pub fn record(&mut self, ids: &[u32], previous: &[Point], current: &[Point]) -> Result<usize> {
         if previous.len() != ids.len() || current.len() != ids.len() {
             return Err(SceneError::Invalid {
-                context: "leak counter: record".into(),
+                input: "leak counter: record".into(),
+                line: None,
+                field: None,
                 message: format!(
                     "{} ids, {} previous and {} current positions",
                     ids.len(),
@@ -334,7 +338,9 @@ impl LeakCounter {
     pub fn restore(&mut self, per_body: Vec<Vec<u32>>) -> Result<()> {
         if per_body.len() != self.bodies.len() {
             return Err(SceneError::Invalid {
-                context: "leak counter: restore".into(),
+                input: "leak counter: restore".into(),
+                line: None,
+                field: None,
                 message: format!("{} id lists for {} bodies", per_body.len(), self.bodies.len()),
             });
         }
@@ -353,7 +359,9 @@ impl Check {
         let side = body.geometry.side();
         if side.is_solid() && body.grid.kind() != FieldKind::Signed {
             return Err(SceneError::Invalid {
-                context: format!("leak counter: body `{}`", body.name),
+                input: format!("leak counter: body `{}`", body.name),
+                line: None,
+                field: None,
                 message: "a solid needs a signed grid".into(),
             });
         }
