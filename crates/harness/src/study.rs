@@ -28,13 +28,32 @@ impl Default for StudyEnv {
     }
 }
 
+/// A study's configuration: the full size by default, and a small one.
+pub trait StudyConfig: Default {
+    /// The small size, which runs in seconds.
+    fn quick() -> Self;
+
+    /// The same configuration reading its scene files from `dir`; unchanged for a study
+    /// that runs no scene file.
+    fn with_scenes(self, _dir: &Path) -> Self {
+        self
+    }
+}
+
 /// A study's result: serialised as `STEM.json`, rendered as `STEM.md`.
 pub trait Study: serde::Serialize + Sized {
     /// What the study measures, and how finely.
-    type Config;
+    type Config: StudyConfig;
 
     /// The configuration for `env`: the full or the quick size, with its scene directory.
-    fn config(env: &StudyEnv) -> Self::Config;
+    fn config(env: &StudyEnv) -> Self::Config {
+        let config = if env.quick {
+            Self::Config::quick()
+        } else {
+            Self::Config::default()
+        };
+        config.with_scenes(&env.scenes_dir)
+    }
 
     /// Runs the study.
     ///
@@ -167,12 +186,58 @@ pub fn find(name: &str) -> Option<&'static StudyEntry> {
     STUDIES.iter().find(|s| s.name == name)
 }
 
+/// The study's result type, its configuration, its run and, if it has any, the writer of
+/// its other files: each result's own inherent methods, so the impls cannot drift.
+macro_rules! study {
+    ($result:ty, $config:ty, $run:path) => {
+        impl Study for $result {
+            type Config = $config;
+            fn run(config: &$config) -> Result<Self> {
+                $run(config)
+            }
+            fn to_markdown(&self) -> String {
+                <$result>::to_markdown(self)
+            }
+        }
+    };
+    ($result:ty, $config:ty, $run:path, plots) => {
+        impl Study for $result {
+            type Config = $config;
+            fn run(config: &$config) -> Result<Self> {
+                $run(config)
+            }
+            fn to_markdown(&self) -> String {
+                <$result>::to_markdown(self)
+            }
+            fn write_extra(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+                self.write_plots(dir)
+            }
+        }
+    };
+}
+
+study!(
+    sdf_accuracy::SdfAccuracy,
+    sdf_accuracy::SdfAccuracyConfig,
+    sdf_accuracy::run
+);
+study!(
+    collide_accuracy::CollideAccuracy,
+    collide_accuracy::CollideAccuracyConfig,
+    collide_accuracy::run,
+    plots
+);
+study!(LeakageStudy, LeakageConfig, leakage::run, plots);
+study!(CostAccuracyStudy, CostAccuracyConfig, cost_accuracy::run, plots);
+study!(
+    stability::StabilityStudy,
+    stability::StabilityConfig,
+    stability::run
+);
+study!(StabilityModesStudy, StabilityModesConfig, stability_modes::run);
+
 impl Study for table1::Table1 {
     type Config = table1::Setup;
-    fn config(_: &StudyEnv) -> table1::Setup {
-        // One step per row: the full table takes seconds, so it has no quick variant.
-        table1::Setup::default()
-    }
     fn run(config: &table1::Setup) -> Result<Self> {
         table1::run(config)
     }
@@ -186,116 +251,46 @@ impl Study for table1::Table1 {
     }
 }
 
-impl Study for sdf_accuracy::SdfAccuracy {
-    type Config = sdf_accuracy::SdfAccuracyConfig;
-    fn config(env: &StudyEnv) -> Self::Config {
-        if env.quick {
-            Self::Config::quick()
-        } else {
-            Self::Config::default()
-        }
-    }
-    fn run(config: &Self::Config) -> Result<Self> {
-        sdf_accuracy::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        sdf_accuracy::SdfAccuracy::to_markdown(self)
+impl StudyConfig for table1::Setup {
+    fn quick() -> Self {
+        // One step per row: the full table takes seconds, so it is its own quick variant.
+        Self::default()
     }
 }
 
-impl Study for collide_accuracy::CollideAccuracy {
-    type Config = collide_accuracy::CollideAccuracyConfig;
-    fn config(env: &StudyEnv) -> Self::Config {
-        if env.quick {
-            Self::Config::quick()
-        } else {
-            Self::Config::default()
-        }
+/// The configurations whose `quick` is an inherent function.
+macro_rules! quick {
+    ($($config:ty),*) => {
+        $(impl StudyConfig for $config {
+            fn quick() -> Self {
+                <$config>::quick()
+            }
+        })*
+    };
+}
+
+quick!(
+    sdf_accuracy::SdfAccuracyConfig,
+    collide_accuracy::CollideAccuracyConfig,
+    stability::StabilityConfig,
+    StabilityModesConfig
+);
+
+impl StudyConfig for LeakageConfig {
+    fn quick() -> Self {
+        LeakageConfig::quick()
     }
-    fn run(config: &Self::Config) -> Result<Self> {
-        collide_accuracy::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        collide_accuracy::CollideAccuracy::to_markdown(self)
-    }
-    fn write_extra(&self, dir: &Path) -> Result<Vec<PathBuf>> {
-        self.write_plots(dir)
+    fn with_scenes(self, dir: &Path) -> Self {
+        self.with_scenes_dir(dir)
     }
 }
 
-impl Study for LeakageStudy {
-    type Config = LeakageConfig;
-    fn config(env: &StudyEnv) -> LeakageConfig {
-        let c = if env.quick {
-            LeakageConfig::quick()
-        } else {
-            LeakageConfig::default()
-        };
-        c.with_scenes_dir(&env.scenes_dir)
+impl StudyConfig for CostAccuracyConfig {
+    fn quick() -> Self {
+        CostAccuracyConfig::quick()
     }
-    fn run(config: &LeakageConfig) -> Result<Self> {
-        leakage::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        LeakageStudy::to_markdown(self)
-    }
-    fn write_extra(&self, dir: &Path) -> Result<Vec<PathBuf>> {
-        self.write_plots(dir)
-    }
-}
-
-impl Study for CostAccuracyStudy {
-    type Config = CostAccuracyConfig;
-    fn config(env: &StudyEnv) -> CostAccuracyConfig {
-        let c = if env.quick {
-            CostAccuracyConfig::quick()
-        } else {
-            CostAccuracyConfig::default()
-        };
-        c.with_scenes_dir(&env.scenes_dir)
-    }
-    fn run(config: &CostAccuracyConfig) -> Result<Self> {
-        cost_accuracy::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        CostAccuracyStudy::to_markdown(self)
-    }
-    fn write_extra(&self, dir: &Path) -> Result<Vec<PathBuf>> {
-        self.write_plots(dir)
-    }
-}
-
-impl Study for stability::StabilityStudy {
-    type Config = stability::StabilityConfig;
-    fn config(env: &StudyEnv) -> Self::Config {
-        if env.quick {
-            Self::Config::quick()
-        } else {
-            Self::Config::default()
-        }
-    }
-    fn run(config: &Self::Config) -> Result<Self> {
-        stability::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        stability::StabilityStudy::to_markdown(self)
-    }
-}
-
-impl Study for StabilityModesStudy {
-    type Config = StabilityModesConfig;
-    fn config(env: &StudyEnv) -> StabilityModesConfig {
-        if env.quick {
-            StabilityModesConfig::quick()
-        } else {
-            StabilityModesConfig::default()
-        }
-    }
-    fn run(config: &StabilityModesConfig) -> Result<Self> {
-        stability_modes::run(config)
-    }
-    fn to_markdown(&self) -> String {
-        StabilityModesStudy::to_markdown(self)
+    fn with_scenes(self, dir: &Path) -> Self {
+        self.with_scenes_dir(dir)
     }
 }
 
