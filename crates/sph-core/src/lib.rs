@@ -48,6 +48,7 @@ pub mod neighbour;
 mod sim;
 pub mod solver;
 pub mod source;
+mod step_control;
 pub mod wall;
 
 pub use boundary::{Boundary, BoundaryReport, NoBoundary, WallSample};
@@ -57,12 +58,12 @@ pub use kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, Viscosity, la
 pub use math::{Bounds, Point, Real, Vector};
 pub use neighbour::NeighbourGrid;
 pub use sim::{
-    Hold, Limits, MAX_STEP_HALVINGS, Simulation, SimulationConfig, Snapshot, StepReport, StepTimings,
-    TimeStep,
+    Limits, MAX_STEP_HALVINGS, Simulation, SimulationConfig, Snapshot, StepReport, StepTimings, TimeStep,
 };
 pub use solver::{
     Dfsph, DfsphParams, Muller2003, Muller2003Params, PressureSolver, SOLVER_NAMES, Solver, SolverContext,
     SolverStats, Wcsph, WcsphParams,
 };
 pub use source::{Emitter, block};
+pub use step_control::Hold;
 pub use wall::WallTable;

@@ -13,6 +13,7 @@ use crate::math::{Bounds, Point, Real, Vector};
 use crate::neighbour::{NeighbourGrid, permute_with};
 use crate::solver::{Solver, SolverContext, SolverStats};
 use crate::source::{Emitter, EmitterState, block};
+use crate::step_control::{Failure, Hold, Recovery, Step, StepController, Verdict};
 use crate::wall::WallTable;
 
 /// Particles per chunk in reductions, so sums do not depend on the thread count.
@@ -39,10 +40,6 @@ pub enum TimeStep {
 /// The most halvings [`Limits::max_step_halvings`] may allow: a step shortened 2^20 times
 /// is a millionth of its length, beyond any use.
 pub const MAX_STEP_HALVINGS: u32 = 20;
-
-/// Full steps' time a hold may last beyond its `until` while the compression stays above
-/// half of [`Limits::halve_above`] (see [`Hold`]).
-const MAX_HOLD_EXTENSION_STEPS: Real = 6.0;
 
 /// When a run counts as blown up.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -224,54 +221,12 @@ pub struct Simulation {
     same_tables: bool,
     /// Positions at the start of the last step's move, in particle order, when tracked.
     motion_start: Option<Vec<Point>>,
-    /// Steps still to take in place of a failed one: (length in seconds, halvings), the
-    /// next on top.
-    pending: Vec<(Real, u32)>,
-    /// The shorter steps that follow a halving.
-    hold: Option<Hold>,
+    /// The step policy: halves of failed steps still to take, and the hold after them.
+    control: StepController,
     /// Whether the particles are sorted and the neighbour lists, wall terms and densities
     /// are those of the current positions (the halving check at the end of a step
     /// computed them), so the next step need not compute them again.
     measured: bool,
-}
-
-/// After a step is halved, or when the compression's growth foretells that the next
-/// one would be, the steps that follow keep the halved length until the simulated time
-/// passes `until` (two full steps on) and the compression they leave is at most half of
-/// [`Limits::halve_above`], or six full steps more have passed; then the full step is
-/// tried again.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Hold {
-    /// The step length held, seconds.
-    pub dt: Real,
-    /// Its halvings of the full step.
-    pub halvings: u32,
-    /// Simulated time until which it holds at least, seconds.
-    pub until: Real,
-    /// The mean compression the last step left (0.1 is 10%): the hold lasts past
-    /// `until` while it is above half of [`Limits::halve_above`].
-    #[serde(default)]
-    pub compression: Real,
-}
-
-impl Hold {
-    /// The hold at half of a step of `dt` seconds that was already halved `halvings`
-    /// times, from `time` for two full steps; `compression` is the last one measured.
-    fn halving(dt: Real, halvings: u32, time: Real, compression: Real) -> Self {
-        let mut h = Self {
-            dt: 0.5 * dt,
-            halvings: halvings + 1,
-            until: time,
-            compression,
-        };
-        h.until += 2.0 * h.full_step();
-        h
-    }
-
-    /// The full step it is a fraction of, seconds.
-    fn full_step(&self) -> Real {
-        self.dt * Real::from(1u32 << self.halvings)
-    }
 }
 
 /// A simulation's whole state between two steps: enough to continue it bitwise in a new
@@ -396,8 +351,7 @@ impl Simulation {
             saved_velocities: Vec::new(),
             same_tables,
             motion_start: None,
-            pending: Vec::new(),
-            hold: None,
+            control: StepController::new(config.limits.max_step_halvings, config.limits.halve_above),
             measured: false,
         })
     }
@@ -454,6 +408,7 @@ impl Simulation {
 
     /// The state between steps, to save and [`restore`](Self::restore) later.
     pub fn snapshot(&self) -> Snapshot {
+        let (pending_steps, hold) = self.control.state();
         Snapshot {
             time: self.time,
             steps: self.steps,
@@ -466,8 +421,8 @@ impl Simulation {
             emitters: self.emitters.iter().map(EmitterState::travelled).collect(),
             solver: self.solver.name().to_string(),
             solver_state: self.solver.state(),
-            pending_steps: self.pending.clone(),
-            hold: self.hold,
+            pending_steps,
+            hold,
         }
     }
 
@@ -501,27 +456,7 @@ impl Simulation {
                 "must be finite and non-negative",
             ));
         }
-        if let Some(h) = snapshot.hold
-            && !(h.dt.is_finite() && h.dt > 0.0 && h.until.is_finite())
-        {
-            return Err(bad("snapshot hold", h.dt, "must be a finite, positive step"));
-        }
-        if let Some(h) = snapshot.hold
-            && !(h.compression.is_finite() && h.compression >= 0.0)
-        {
-            return Err(bad(
-                "snapshot hold compression",
-                h.compression,
-                "must be finite and non-negative",
-            ));
-        }
-        if let Some((dt, _)) = snapshot
-            .pending_steps
-            .iter()
-            .find(|(dt, _)| !(dt.is_finite() && *dt > 0.0))
-        {
-            return Err(bad("snapshot pending step", *dt, "must be finite and positive"));
-        }
+        StepController::check_state(&snapshot.pending_steps, snapshot.hold)?;
         if let Some(t) = snapshot.emitters.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(bad(
                 "snapshot nozzle travel",
@@ -545,8 +480,7 @@ impl Simulation {
         self.time = snapshot.time;
         self.steps = snapshot.steps;
         self.prepared = snapshot.prepared;
-        self.pending = snapshot.pending_steps;
-        self.hold = snapshot.hold;
+        self.control.set_state(snapshot.pending_steps, snapshot.hold);
         self.measured = false;
         if let Some(m) = &mut self.motion_start {
             m.clear();
@@ -660,58 +594,72 @@ impl Simulation {
         self.step_on_worker()
     }
 
-    /// [`Simulation::step`] on a worker of rayon's pool.
+    /// [`Simulation::step`] on a worker of rayon's pool: the controller plans the step,
+    /// and says what follows its failure or its result.
     fn step_on_worker(&mut self) -> Result<StepReport> {
-        let planned = self.pending.pop().or_else(|| self.held_step());
-        let halvings = planned.map_or(0, |(_, k)| k);
-        let max_speed0 = max_speed(&self.fluid.velocities).0;
-        let dt = planned.map_or_else(
-            || {
-                // The speed the step may reach, so the CFL step accounts for this step's
-                // gravity.
-                let g_reach = self.config.gravity.norm();
-                self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0))
-            },
-            |(dt, _)| dt,
-        );
-        if self.config.limits.max_step_halvings == 0 {
-            return self.step_once(dt, max_speed0, halvings);
-        }
-        let saved = self.snapshot();
-        match self.step_once(dt, max_speed0, halvings) {
-            Err(e) if halvings < self.config.limits.max_step_halvings && may_halve(&e) => {
-                self.restore(saved)?;
-                self.pending.push((0.5 * dt, halvings + 1));
-                self.pending.push((0.5 * dt, halvings + 1));
-                // The steps after it keep the shorter length for two full steps' time: a
-                // failure seldom comes alone (an impact lasts several steps), and each
-                // failed full step is work thrown away.
-                self.hold = Some(Hold::halving(dt, halvings, self.time, 0.0));
-                let mut report = self.step_on_worker()?;
-                report.redone += 1;
-                Ok(report)
+        let mut redone = 0;
+        loop {
+            let max_speed0 = max_speed(&self.fluid.velocities).0;
+            let planned = self.control.plan(self.time);
+            let step = planned.unwrap_or_else(|| Step::full(self.full_dt(max_speed0)));
+            if !self.control.enabled() {
+                return self.step_once(step, max_speed0);
             }
-            other => other,
+            let (start, saved) = (self.time, self.snapshot());
+            match self.step_once(step, max_speed0) {
+                Ok(mut report) => {
+                    if self.judge(step, start, &mut report)? == Verdict::Keep {
+                        report.redone = redone;
+                        return Ok(report);
+                    }
+                }
+                Err(e) => {
+                    if self.control.on_failure(step, start, Failure::of(&e)) == Recovery::Stop {
+                        return Err(e);
+                    }
+                }
+            }
+            self.roll_back(saved)?;
+            redone += 1;
         }
     }
 
-    /// The next step while a halving holds (see [`Hold`]), and `None` once it has expired.
-    fn held_step(&mut self) -> Option<(Real, u32)> {
-        let h = self.hold?;
-        let full = h.full_step();
-        // A fluid that settles above half the bound still returns to full steps.
-        let compressed = h.compression > 0.5 * self.config.limits.halve_above
-            && self.time < (h.until + MAX_HOLD_EXTENSION_STEPS * full) * (1.0 - 1e-12);
-        if self.time < h.until * (1.0 - 1e-12) || compressed {
-            Some((h.dt, h.halvings))
-        } else {
-            self.hold = None;
-            None
-        }
+    /// The length of a step the controller leaves free, seconds; `max_speed0` is the
+    /// largest speed at its start (m/s).
+    fn full_dt(&self, max_speed0: Real) -> Real {
+        // The speed the step may reach, so the CFL step accounts for this step's gravity.
+        let g_reach = self.config.gravity.norm();
+        self.next_dt(max_speed0 + g_reach * self.next_dt(max_speed0))
     }
 
-    /// One step of `dt` seconds; `max_speed0` is the largest speed at its start (m/s).
-    fn step_once(&mut self, dt: Real, max_speed0: Real, halvings: u32) -> Result<StepReport> {
+    /// Measures the result of `step`, taken from `start` (seconds), as the next step would
+    /// (which then reuses the measurement), for the controller to judge.
+    fn judge(&mut self, step: Step, start: Real, report: &mut StepReport) -> Result<Verdict> {
+        if self.fluid.is_empty() {
+            return Ok(Verdict::Keep);
+        }
+        let t0 = Instant::now();
+        self.sort_and_build_lists()?;
+        self.compute_walls();
+        self.compute_densities();
+        let after = self.density_error().0;
+        let before = report.density_error;
+        let verdict = self.control.after_step(step, start, self.time, before, after);
+        self.measured = verdict == Verdict::Keep;
+        report.timings.other += t0.elapsed().as_secs_f64();
+        Ok(verdict)
+    }
+
+    /// Puts the state back to `saved`, taken at the start of a step that is to be taken
+    /// again in halves. The controller's state is kept: it has queued the halves.
+    fn roll_back(&mut self, mut saved: Snapshot) -> Result<()> {
+        (saved.pending_steps, saved.hold) = self.control.state();
+        self.restore(saved)
+    }
+
+    /// One step; `max_speed0` is the largest speed at its start (m/s).
+    fn step_once(&mut self, step: Step, max_speed0: Real) -> Result<StepReport> {
+        let Step { dt, halvings } = step;
         let mut report = StepReport {
             projected: if self.prepared { 0 } else { self.prepare()? },
             halvings,
@@ -820,40 +768,6 @@ impl Simulation {
         report.time = self.time;
         report.dt = dt;
         report.particles = self.fluid.len();
-        let limits = self.config.limits;
-        if limits.max_step_halvings > 0 && !self.fluid.is_empty() {
-            // The step's result, measured as the next step would (which then reuses the
-            // measurement): a compression the solve did not foresee (layers stacked on a
-            // wall at impact) is undone by halving this step, since the next step starts
-            // from it.
-            self.sort_and_build_lists()?;
-            self.compute_walls();
-            self.compute_densities();
-            let (after, _, densest) = self.density_error();
-            let may_halve = halvings < limits.max_step_halvings;
-            if after > limits.halve_above && may_halve {
-                return Err(self.blow_up(
-                    dt,
-                    report.cfl,
-                    densest,
-                    BlowUpReason::StepCompression {
-                        error: after,
-                        bound: limits.halve_above,
-                    },
-                ));
-            }
-            self.measured = true;
-            if let Some(h) = &mut self.hold {
-                h.compression = after;
-            }
-            // The next step of this length, if the compression grows as in this one,
-            // would be halved after it: take it at half length now instead (a failed
-            // step costs a whole step's work).
-            let before = report.density_error;
-            if may_halve && after + (after - before).max(0.0) > limits.halve_above {
-                self.hold = Some(Hold::halving(dt, halvings, self.time, after));
-            }
-        }
         report.timings.other += t_after.elapsed().as_secs_f64();
         Ok(report)
     }
@@ -1116,14 +1030,4 @@ fn max_speed(v: &[Vector]) -> (Real, usize, Option<usize>) {
         }
     }
     (Real::sqrt(best.0), best.1, best.2)
-}
-
-/// Whether a step's error arose within the step, so that a shorter step may avoid it
-/// (see [`Limits::max_step_halvings`]).
-fn may_halve(e: &SphError) -> bool {
-    match e {
-        SphError::NotConverged { .. } => true,
-        SphError::BlowUp { reason, .. } => !matches!(reason, BlowUpReason::DensityError { .. }),
-        _ => false,
-    }
 }
