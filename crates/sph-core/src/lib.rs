@@ -65,5 +65,5 @@ pub use solver::{
     SolverStats, Wcsph, WcsphParams,
 };
 pub use source::{Emitter, block};
-pub use step_control::Hold;
+pub use step_control::{Hold, time_reached};
 pub use wall::WallTable;

@@ -13,7 +13,7 @@ use crate::math::{Bounds, Point, Real, Vector};
 use crate::neighbour::{NeighbourGrid, permute_with};
 use crate::solver::{Solver, SolverContext, SolverStats};
 use crate::source::{Emitter, EmitterState, block};
-use crate::step_control::{Failure, Hold, Recovery, Step, StepController, Verdict};
+use crate::step_control::{Failure, Hold, Recovery, Step, StepController, Verdict, time_reached};
 use crate::wall::WallTable;
 
 /// Particles per chunk in reductions, so sums do not depend on the thread count.
@@ -789,8 +789,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// Steps until the simulated time reaches `t_end` seconds, calling `observe` after each
-    /// step; returns the number of steps.
+    /// Steps until the simulated time reaches `t_end` seconds (within the slack of
+    /// [`time_reached`]), calling `observe` after each step; returns the number of steps.
     ///
     /// # Errors
     /// The first step's error, or `observe`'s.
@@ -800,8 +800,7 @@ impl Simulation {
         mut observe: impl FnMut(&Self, &StepReport) -> Result<()>,
     ) -> Result<u64> {
         let start = self.steps;
-        // A relative slack so a run to 1 s in steps of 1e-3 does not take a 1001st step.
-        while self.time < t_end * (1.0 - 1e-12) {
+        while !time_reached(self.time, t_end) {
             let r = self.step()?;
             observe(self, &r)?;
         }

@@ -17,12 +17,36 @@
 //! 5. A hold lasts beyond that while the compression is above half of `halve_above`, for
 //!    six full steps' time at most.
 
+use std::cmp::Ordering;
+
 use crate::error::{BlowUpReason, Result, SphError};
 use crate::math::Real;
+
+/// The relative slack of [`time_reached`].
+const TIME_SLACK: Real = 1e-12;
 
 /// Full steps' time a hold may last beyond its `until` while the compression stays above
 /// half of `halve_above` (see [`Hold`]).
 const MAX_HOLD_EXTENSION_STEPS: Real = 6.0;
+
+/// Whether the simulated time `time` has reached `end` (both in seconds), within a
+/// relative slack of 1e-12: ten steps of 0.1 s add up to slightly less than 1 s, and a
+/// run to 1 s must not take an eleventh. A NaN on either side counts as reached, so a
+/// loop that steps until `end` stops.
+///
+/// ```
+/// let mut t = 0.0;
+/// let mut steps = 0;
+/// while !sph_core::time_reached(t, 1.0) {
+///     t += 0.1;
+///     steps += 1;
+/// }
+/// assert!(t < 1.0);
+/// assert_eq!(steps, 10);
+/// ```
+pub fn time_reached(time: Real, end: Real) -> bool {
+    time.partial_cmp(&(end * (1.0 - TIME_SLACK))) != Some(Ordering::Less)
+}
 
 /// A step's length and how it came from the full step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,8 +115,8 @@ impl Hold {
     fn holds_at(&self, time: Real, halve_above: Real) -> bool {
         // A fluid that settles above half the bound still returns to full steps.
         let extended = self.until + MAX_HOLD_EXTENSION_STEPS * self.full_step();
-        let compressed = self.compression > 0.5 * halve_above && time < extended * (1.0 - 1e-12);
-        time < self.until * (1.0 - 1e-12) || compressed
+        let compressed = self.compression > 0.5 * halve_above && !time_reached(time, extended);
+        !time_reached(time, self.until) || compressed
     }
 }
 
@@ -292,6 +316,31 @@ mod tests {
 
     fn controller() -> StepController {
         StepController::new(2, BOUND)
+    }
+
+    #[rstest]
+    #[case::before(0.999, 1.0, false)]
+    #[case::at(1.0, 1.0, true)]
+    #[case::past(1.001, 1.0, true)]
+    #[case::within_the_slack(1.0 - 1e-13, 1.0, true)]
+    #[case::just_beyond_the_slack(1.0 - 1e-11, 1.0, false)]
+    #[case::zero(0.0, 0.0, true)]
+    #[case::nan_time(Real::NAN, 1.0, true)]
+    #[case::nan_end(0.0, Real::NAN, true)]
+    fn time_is_reached_within_a_relative_slack(#[case] time: Real, #[case] end: Real, #[case] reached: bool) {
+        assert_eq!(time_reached(time, end), reached);
+    }
+
+    #[test]
+    fn steps_that_fall_short_by_rounding_still_reach_the_end() {
+        let mut t: Real = 0.0;
+        let mut n = 0;
+        while !time_reached(t, 1.0) {
+            t += 0.1;
+            n += 1;
+        }
+        assert_eq!(n, 10);
+        assert!(t < 1.0, "the sum falls short of 1 s: {t}");
     }
 
     #[test]
