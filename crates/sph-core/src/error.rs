@@ -85,15 +85,6 @@ pub enum BlowUpReason {
         /// The bound.
         bound: Real,
     },
-    /// A step left a mean compression beyond the bound for halving it
-    /// ([`Limits::halve_above`](crate::Limits::halve_above)); the step is taken again
-    /// in halves.
-    StepCompression {
-        /// The mean relative compression at the end of the step.
-        error: Real,
-        /// The bound.
-        bound: Real,
-    },
 }
 
 impl std::fmt::Display for BlowUpReason {
@@ -106,12 +97,6 @@ impl std::fmt::Display for BlowUpReason {
             Self::DensityError { error, bound } => write!(
                 f,
                 "mean density error {:.3}% exceeds the bound {:.3}% (the densest particle is named)",
-                error * 100.0,
-                bound * 100.0
-            ),
-            Self::StepCompression { error, bound } => write!(
-                f,
-                "the step left a mean density error of {:.3}%, beyond the {:.3}% at which a step is halved",
                 error * 100.0,
                 bound * 100.0
             ),
