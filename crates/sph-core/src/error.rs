@@ -3,7 +3,11 @@
 use crate::math::Real;
 
 /// What went wrong in a simulation step, with enough context to find the cause.
+///
+/// Non-exhaustive, so that a new kind of failure is not a breaking change: a `match`
+/// outside this crate needs a wildcard arm.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SphError {
     /// A parameter is out of its valid range.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
