@@ -40,11 +40,13 @@
 //! ```
 
 pub mod boundary;
+mod config;
 pub mod error;
 pub mod fluid;
 pub mod kernel;
 pub mod math;
 pub mod neighbour;
+mod report;
 mod sim;
 pub mod solver;
 pub mod source;
@@ -52,14 +54,14 @@ mod step_control;
 pub mod wall;
 
 pub use boundary::{Boundary, BoundaryReport, NoBoundary, WallSample};
+pub use config::{Limits, MAX_STEP_HALVINGS, SimulationConfig, TimeStep};
 pub use error::{BlowUpReason, BoundaryError, Result, SphError};
 pub use fluid::{Fluid, FluidParams};
 pub use kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, Viscosity, lattice_sum};
 pub use math::{Bounds, Point, Real, Vector};
 pub use neighbour::NeighbourGrid;
-pub use sim::{
-    Limits, MAX_STEP_HALVINGS, Simulation, SimulationConfig, Snapshot, StepReport, StepTimings, TimeStep,
-};
+pub use report::{StepReport, StepTimings};
+pub use sim::{Simulation, Snapshot};
 pub use solver::{
     Dfsph, DfsphParams, Muller2003, Muller2003Params, PressureSolver, SOLVER_NAMES, Solver, SolverContext,
     SolverStats, Wcsph, WcsphParams,

@@ -5,195 +5,21 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::boundary::{Boundary, BoundaryReport, NoBoundary};
-use crate::error::{BlowUpReason, Result, SphError, positive};
-use crate::fluid::{Fluid, FluidParams};
+use crate::boundary::{Boundary, NoBoundary};
+use crate::config::{SimulationConfig, TimeStep};
+use crate::error::{BlowUpReason, Result, SphError};
+use crate::fluid::Fluid;
 use crate::kernel::{CubicSpline, DensityKernel, Kernel, Poly6, Spiky, lattice_sum};
 use crate::math::{Bounds, Point, Real, Vector};
 use crate::neighbour::{NeighbourGrid, permute_with};
-use crate::solver::{Solver, SolverContext, SolverStats};
+use crate::report::StepReport;
+use crate::solver::{Solver, SolverContext};
 use crate::source::{Emitter, EmitterState, block};
 use crate::step_control::{Failure, Hold, Recovery, Step, StepController, Verdict, time_reached};
 use crate::wall::WallTable;
 
 /// Particles per chunk in reductions, so sums do not depend on the thread count.
 const REDUCE_CHUNK: usize = 4096;
-
-/// How the step length is chosen.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TimeStep {
-    /// Every step is `dt` seconds.
-    Fixed(Real),
-    /// `dt = number * spacing / max speed`, clamped to `[min, max]` seconds and to the
-    /// solver's stability bound.
-    Cfl {
-        /// The CFL number (0.4 is conservative for explicit solvers).
-        number: Real,
-        /// The smallest step, seconds.
-        min: Real,
-        /// The largest step, seconds.
-        max: Real,
-    },
-}
-
-/// The most halvings [`Limits::max_step_halvings`] may allow: a step shortened 2^20 times
-/// is a millionth of its length, beyond any use.
-pub const MAX_STEP_HALVINGS: u32 = 20;
-
-/// When a run counts as blown up.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Limits {
-    /// The largest speed, m/s; `None` takes the solver's speed of sound (flow at Mach 1
-    /// is outside what a weakly compressible solver represents), or 100 m/s without one.
-    pub max_speed: Option<Real>,
-    /// The largest mean compression `mean(max(rho - rho0, 0)) / rho0` (0.3 is 30%).
-    pub max_density_error: Real,
-    /// How many times a step that fails may be halved (0: a failure stops the run).
-    ///
-    /// The policy: a step that fails within itself (a pressure solve that does not
-    /// converge, a speed beyond the bound or a non-finite value after the solve or the
-    /// collision pass) is taken again from its start as two steps of half its length,
-    /// each of which may be halved again, down to `dt / 2^max_step_halvings`; a failure
-    /// beyond that stops the run with the step's error. So is a step whose result is
-    /// compressed beyond [`halve_above`](Self::halve_above) on average (measured at the
-    /// end of each step while halvings are allowed, with the neighbour search and
-    /// densities the next step then reuses, unless a nozzle adds particles). The
-    /// steps after a halving keep the shorter length for two full steps' time, and beyond
-    /// it while the compression they leave is above half of `halve_above` (for six full
-    /// steps' time at most); then the full step is tried again. A step is also shortened before it fails: when the
-    /// compression the last step left, grown once more by that step's growth, would
-    /// pass `halve_above`, the steps after it are held at half its length as after a
-    /// failure (a failed step costs a whole step's work). A compression beyond
-    /// [`max_density_error`](Self::max_density_error) at the start of a step stops the
-    /// run at once: the state it was measured on is already the previous step's result.
-    #[serde(default)]
-    pub max_step_halvings: u32,
-    /// With halvings allowed, the mean compression a step may leave (0.1 is 10%): a
-    /// step whose result is more compressed is halved like a failed one. The solver's
-    /// tolerance bounds the compression it predicts; at large steps the result can
-    /// differ from the prediction by far more.
-    #[serde(default = "default_halve_above")]
-    pub halve_above: Real,
-}
-
-fn default_halve_above() -> Real {
-    0.1
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Self {
-            max_speed: None,
-            max_density_error: 0.3,
-            max_step_halvings: 0,
-            halve_above: default_halve_above(),
-        }
-    }
-}
-
-/// A simulation's fixed settings.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SimulationConfig {
-    /// The fluid's material and spacing.
-    pub fluid: FluidParams,
-    /// Gravity, m/s².
-    pub gravity: Vector,
-    /// The step policy.
-    pub time_step: TimeStep,
-    /// The region particles live in, metres; particles that leave it are removed and
-    /// counted as escaped.
-    pub domain: Bounds,
-    /// Blow-up bounds.
-    pub limits: Limits,
-    /// The most particles the run may hold (a memory bound checked before allocating).
-    pub max_particles: u64,
-}
-
-impl SimulationConfig {
-    /// A configuration with default fluid, gravity -9.81 m/s² along y, a fixed step and
-    /// default limits.
-    pub fn new(domain: Bounds, dt: Real) -> Self {
-        Self {
-            fluid: FluidParams::default(),
-            gravity: Vector::new(0.0, -9.81, 0.0),
-            time_step: TimeStep::Fixed(dt),
-            domain,
-            limits: Limits::default(),
-            max_particles: 50_000_000,
-        }
-    }
-}
-
-/// Wall-clock seconds spent in each phase of a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct StepTimings {
-    /// Sorting and neighbour lists.
-    pub neighbours: Real,
-    /// Densities and wall terms.
-    pub density: Real,
-    /// The solver's velocity update (forces and pressure solves).
-    pub forces: Real,
-    /// The collision pass, which also integrates positions.
-    pub collision: Real,
-    /// Emission, removal and checks.
-    pub other: Real,
-}
-
-impl StepTimings {
-    /// Adds another step's timings.
-    pub fn add(&mut self, o: &StepTimings) {
-        self.neighbours += o.neighbours;
-        self.density += o.density;
-        self.forces += o.forces;
-        self.collision += o.collision;
-        self.other += o.other;
-    }
-
-    /// The total, seconds.
-    pub fn total(&self) -> Real {
-        self.neighbours + self.density + self.forces + self.collision + self.other
-    }
-}
-
-/// What one step did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct StepReport {
-    /// Steps taken, this one included.
-    pub step: u64,
-    /// Simulated time at the end of the step, seconds.
-    pub time: Real,
-    /// The step's length, seconds.
-    pub dt: Real,
-    /// How many times this step's planned length was halved after failures or a
-    /// foreseen failure (see [`Limits::max_step_halvings`]); 0 for a step taken as planned.
-    pub halvings: u32,
-    /// Attempts at this step that failed and were thrown away before it was taken in
-    /// halves (see [`Limits::max_step_halvings`]): work spent on no step.
-    pub redone: u32,
-    /// The step's CFL number: max speed * dt / spacing.
-    pub cfl: Real,
-    /// Particles at the end of the step.
-    pub particles: usize,
-    /// Particles emitted this step.
-    pub emitted: usize,
-    /// Particles removed this step for leaving the domain.
-    pub escaped: usize,
-    /// Particles projected out of walls before the first step (first step only).
-    pub projected: usize,
-    /// Mean relative compression at the start of the step: `mean(max(rho - rho0, 0))/rho0`.
-    pub density_error: Real,
-    /// Largest relative compression at the start of the step.
-    pub max_density_error: Real,
-    /// Largest speed after the velocity update, m/s.
-    pub max_speed: Real,
-    /// The solver's statistics.
-    pub solver: SolverStats,
-    /// The collision pass's counts.
-    pub boundary: BoundaryReport,
-    /// Where the time went.
-    pub timings: StepTimings,
-}
 
 /// A fluid, a solver and walls, advanced step by step.
 pub struct Simulation {
@@ -256,7 +82,7 @@ pub struct Snapshot {
     /// The solver's per-particle state (see [`Solver::state`]).
     pub solver_state: Vec<Vec<Real>>,
     /// The halves of a failed step still to take: (length in seconds, halvings), the
-    /// next last (see [`Limits::max_step_halvings`]).
+    /// next last (see [`Limits::max_step_halvings`](crate::Limits::max_step_halvings)).
     #[serde(default)]
     pub pending_steps: Vec<(Real, u32)>,
     /// The shorter steps that follow a halving, while they hold.
@@ -275,43 +101,7 @@ impl Simulation {
         solver: Box<dyn Solver>,
         boundary: Box<dyn Boundary>,
     ) -> Result<Self> {
-        config.fluid.validate()?;
-        if !config.gravity.iter().all(|c| c.is_finite()) {
-            return Err(SphError::InvalidParameter {
-                name: "gravity",
-                value: Real::NAN,
-                reason: "must be finite",
-            });
-        }
-        match config.time_step {
-            TimeStep::Fixed(dt) => {
-                positive("dt", dt)?;
-            }
-            TimeStep::Cfl { number, min, max } => {
-                positive("cfl number", number)?;
-                positive("min dt", min)?;
-                positive("max dt", max)?;
-                if max < min {
-                    return Err(SphError::InvalidParameter {
-                        name: "max dt",
-                        value: max,
-                        reason: "must not be below min dt",
-                    });
-                }
-            }
-        }
-        positive("max_density_error", config.limits.max_density_error)?;
-        positive("halve_above", config.limits.halve_above)?;
-        if config.limits.max_step_halvings > MAX_STEP_HALVINGS {
-            return Err(SphError::InvalidParameter {
-                name: "max_step_halvings",
-                value: Real::from(config.limits.max_step_halvings),
-                reason: "must be at most 20",
-            });
-        }
-        if let Some(s) = config.limits.max_speed {
-            positive("max_speed", s)?;
-        }
+        config.validate()?;
         let h = config.fluid.support();
         let grid = NeighbourGrid::new(&config.domain, h)?;
         let density_kernel = solver.density_kernel();
@@ -580,8 +370,9 @@ impl Simulation {
     /// [`SphError::BlowUp`] naming the step, the particle and the CFL number; a solver's
     /// or the boundary's error. After an error the state is not advanced further.
     ///
-    /// With [`Limits::max_step_halvings`] above 0 a step that fails within itself is taken
-    /// again as two halves (the report is the first half's; the second is the next call's).
+    /// With [`Limits::max_step_halvings`](crate::Limits::max_step_halvings) above 0 a step
+    /// that fails within itself is taken again as two halves (the report is the first
+    /// half's; the second is the next call's).
     ///
     /// Called from outside rayon's pool, the step runs on one of its workers: its parallel
     /// passes (about a hundred a step with DFSPH) then share work among the workers

@@ -791,7 +791,7 @@ impl Dfsph {
 mod tests {
     use super::*;
     use crate::math::{Bounds, Point};
-    use crate::sim::{Simulation, SimulationConfig};
+    use crate::{Simulation, SimulationConfig};
 
     /// A fluid at rest given the warm start of a long-past impact: the projected iterations
     /// undo it within the step instead of applying it again (a total that can only grow
