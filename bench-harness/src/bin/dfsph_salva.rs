@@ -157,7 +157,7 @@ fn run_thinwall(scene: &DamBreak, seconds: f64) -> anyhow::Result<Outcome> {
     let (mut err, mut err_max, mut speed) = (0.0f64, 0.0f64, 0.0f64);
     let mut next = CHECK_EVERY;
     let mut failure = None;
-    while sim.time() < seconds * (1.0 - 1e-12) {
+    while !sph_core::time_reached(sim.time(), seconds) {
         let (t, c) = (Instant::now(), cpu_seconds());
         let r = sim.step();
         wall += t.elapsed();
@@ -165,7 +165,7 @@ fn run_thinwall(scene: &DamBreak, seconds: f64) -> anyhow::Result<Outcome> {
         match r {
             Ok(r) => {
                 speed = r.max_speed;
-                if r.time >= next - 1e-12 || r.time >= seconds * (1.0 - 1e-12) {
+                if r.time >= next - 1e-12 || sph_core::time_reached(r.time, seconds) {
                     next += CHECK_EVERY;
                     err = r.density_error;
                     err_max = err_max.max(err);

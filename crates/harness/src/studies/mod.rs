@@ -121,8 +121,8 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
     let mut max_cfl: Real = 0.0;
     let mut failure = None;
     let clock = Instant::now();
-    // The same slack as `Simulation::run_until`, so the last step is not one too many.
-    while sim.time() < duration * (1.0 - 1e-12) {
+    // The same end test as `Simulation::run_until`, so the last step is not one too many.
+    while !sph_core::time_reached(sim.time(), duration) {
         let r = match sim.step() {
             Ok(r) => r,
             Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => {
