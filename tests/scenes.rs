@@ -189,3 +189,39 @@ fn thinwall_run_names_the_line_of_a_bad_scene() {
     );
     assert!(e.contains("/no/such/scene.json"), "{e}");
 }
+
+/// The pipe scene with a parameter the solver refuses only when the simulation is built.
+fn pipe_that_fails_to_build() -> LoadedScene {
+    let mut scene = pipe("predictive");
+    scene.scene.solver = scene::SolverChoice::Dfsph(sph_core::DfsphParams {
+        density_tolerance: -1.0,
+        ..Default::default()
+    });
+    scene
+}
+
+#[test]
+fn a_scene_refused_at_build_keeps_the_earlier_run_and_writes_nothing() {
+    let dir = scratch("overwrite-refused");
+    let mut stop = |p: &Progress| if p.steps == 3 { Flow::Stop } else { Flow::Continue };
+    run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop).unwrap();
+    let before: Vec<_> = ["scene.json", "checkpoint.bin", "summary.json", "frame_00000.vtk"]
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .into();
+    let overwrite = RunOptions { overwrite: true };
+    let e = run::run(&pipe_that_fails_to_build(), &dir, overwrite, &mut go).unwrap_err();
+    assert!(e.to_string().contains("density_tolerance"), "{e}");
+    let after: Vec<_> = ["scene.json", "checkpoint.bin", "summary.json", "frame_00000.vtk"]
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .into();
+    assert!(before == after, "the earlier run is intact");
+    let fresh = scratch("refused-fresh");
+    run::run(
+        &pipe_that_fails_to_build(),
+        &fresh,
+        RunOptions::default(),
+        &mut go,
+    )
+    .unwrap_err();
+    assert!(!fresh.exists(), "a refused run leaves no directory");
+}

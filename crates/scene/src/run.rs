@@ -184,7 +184,9 @@ struct RunState {
 ///
 /// # Errors
 /// [`SceneError::Invalid`] when `out` holds an earlier run and `options.overwrite` is
-/// off; any error of the scene, the solver or the files. When a step fails, the frames and
+/// off; any error of the scene, the solver or the files. The scene is built before `out`
+/// is touched, so a scene refused here leaves an earlier run, or the lack of a directory,
+/// as it was. When a step fails, the frames and
 /// the checkpoint so far stay, and `summary.json` records the failure before it returns.
 pub fn run(
     scene: &LoadedScene,
@@ -192,8 +194,8 @@ pub fn run(
     options: RunOptions,
     observe: &mut dyn FnMut(&Progress) -> Flow,
 ) -> Result<Summary> {
-    prepare_dir(out, options.overwrite)?;
-    crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
+    // Every check comes before the directory is touched: a refused scene neither
+    // destroys an earlier run nor leaves a directory behind.
     let base = std::path::absolute(&scene.base).map_err(|error| SceneError::Io {
         path: scene.base.clone(),
         error,
@@ -202,6 +204,8 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
+    prepare_dir(out, options.overwrite)?;
+    crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
     let state = RunState {
         scene_crc: crc32fast::hash(scene.text.as_bytes()),
         base,
