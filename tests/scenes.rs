@@ -225,3 +225,42 @@ fn a_scene_refused_at_build_keeps_the_earlier_run_and_writes_nothing() {
     .unwrap_err();
     assert!(!fresh.exists(), "a refused run leaves no directory");
 }
+
+#[rstest]
+#[case::solver(
+    r#"{"name": "dfsph"}"#,
+    r#"{"name": "dfsph", "density_tolerance": -1}"#,
+    ":4:",
+    "solver.density_tolerance"
+)]
+#[case::grid(
+    r#""max": [0.6, 1.0, 0.6]"#,
+    r#""max": [600, 1.0, 600]"#,
+    ":9:",
+    "neighbour grid cells"
+)]
+#[case::nozzle(r#""radius": 0.06"#, r#""radius": 600"#, ":11:", "emitters[0].radius")]
+fn thinwall_run_names_the_line_of_a_fault_found_when_building(
+    #[case] from: &str,
+    #[case] to: &str,
+    #[case] line: &str,
+    #[case] field: &str,
+) {
+    let dir = scratch(&format!("build-fault-{}", field.len()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenes_dir().join("pipe_membrane.json")).unwrap();
+    assert!(text.contains(from), "{from}");
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, text.replacen(from, to, 1)).unwrap();
+    let out = dir.join("out");
+    let args = [
+        "run",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    let e = format!("{:#}", cli(&args).unwrap_err());
+    assert!(e.contains(&format!("bad.json{line}")) && e.contains(field), "{e}");
+    assert!(!out.exists(), "nothing is written for a scene that does not load");
+}

@@ -26,7 +26,10 @@
 use std::path::{Path, PathBuf};
 
 use fluid_walls::{SdfWalls, Wall};
-use sph_core::{Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, TimeStep};
+use sph_core::neighbour::MAX_CELLS;
+use sph_core::{
+    Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, SphError, TimeStep,
+};
 
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
 use crate::error::{Result, SceneError};
@@ -282,16 +285,7 @@ impl LoadedScene {
     /// As [`LoadedScene::load`].
     pub fn from_text(text: String, source: &Path, base: &Path) -> Result<Self> {
         let scene: Scene = parse_json(&text, source)?;
-        let fault = |path: &str, message: String| {
-            let (line, column) = locate(&text, path).unwrap_or((1, 1));
-            SceneError::Json {
-                path: source.to_path_buf(),
-                line,
-                column,
-                field: Some(path.to_string()),
-                message,
-            }
-        };
+        let fault = |path: &str, message: String| located(&text, source, path, message);
         let s = scene.spacing.0;
         let domain = Bounds::new(scene.domain.min.point(), scene.domain.max.point());
         if (0..3).any(|k| scene.domain.max.0[k] - scene.domain.min.0[k] < 2.0 * s) {
@@ -372,6 +366,16 @@ impl LoadedScene {
             emitter
                 .validate()
                 .map_err(|err| fault(&format!("emitters[{k}]"), err.to_string()))?;
+            // An empty disc is sph-core's sign of a radius of too many spacings.
+            if emitter.disc_size(s) == 0 {
+                return Err(fault(
+                    &format!("emitters[{k}].radius"),
+                    format!(
+                        "{:.3e} particle spacings: the nozzle's disc would be too large to lay out",
+                        e.radius.0 / s
+                    ),
+                ));
+            }
             if !inside(&domain, &emitter.center) {
                 return Err(fault(
                     &format!("emitters[{k}].center"),
@@ -412,6 +416,32 @@ impl LoadedScene {
                 format!("the scene would create {estimate} particles: {why}"),
             ));
         }
+
+        // What `Simulation::new` would refuse, checked here so that loading finds it.
+        let fluid = fluid_params(&scene);
+        fluid
+            .validate()
+            .map_err(|e| fault(sph_field(&e, "spacing"), e.to_string()))?;
+        let h = fluid.support();
+        let cells: Real = (0..3)
+            .map(|k| {
+                ((scene.domain.max.0[k] - scene.domain.min.0[k]) / h)
+                    .ceil()
+                    .max(1.0)
+            })
+            .product();
+        if cells > MAX_CELLS as Real {
+            return Err(fault(
+                "domain",
+                format!(
+                    "neighbour grid cells: {cells:.3e} (cells of the support radius {h} m) exceed the limit of {MAX_CELLS}; shrink the domain or coarsen the spacing"
+                ),
+            ));
+        }
+        scene
+            .solver
+            .build()
+            .map_err(|e| fault(&solver_field(&scene.solver, &e), e.to_string()))?;
 
         // Bodies: shape fields, then the grids (sdf-grid bounds their size).
         let mut bodies = Vec::with_capacity(scene.bodies.len());
@@ -469,10 +499,7 @@ impl LoadedScene {
     pub fn config(&self) -> SimulationConfig {
         let sc = &self.scene;
         SimulationConfig {
-            fluid: FluidParams {
-                rest_density: sc.rest_density.0,
-                ..FluidParams::with_spacing(sc.spacing.0)
-            },
+            fluid: fluid_params(sc),
             gravity: sc.gravity.vector(),
             time_step: match sc.time_step {
                 TimeStepDesc::Fixed(dt) => TimeStep::Fixed(dt.0),
@@ -498,22 +525,27 @@ impl LoadedScene {
     /// Builds the simulation with the scene's fluid, nozzles and walls, before any step.
     ///
     /// # Errors
-    /// A parameter `sph-core` or `collide-core` refuses (named with the scene file).
+    /// A parameter `sph-core` or `collide-core` refuses, as [`SceneError::Json`] at the
+    /// scene's field and line. Loading checks these already; a scene changed after
+    /// loading can still meet them here.
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
+        let fault = |path: &str, message: String| located(&self.text, &self.source, path, message);
         let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
-        let walls = SdfWalls::new(walls, sc.collision.build())
-            .map_err(|e| SceneError::invalid_field(self.source.display(), "bodies", e.to_string()))?;
+        let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| fault("bodies", e.to_string()))?;
         let solver = sc
             .solver
             .build()
-            .map_err(|e| SceneError::invalid_field(self.source.display(), "solver", e.to_string()))?;
-        let mut sim = Simulation::new(self.config(), solver, Box::new(walls))?;
-        for b in &sc.fluid {
-            sim.add_block(&Bounds::new(b.min.point(), b.max.point()), b.velocity.vector())?;
+            .map_err(|e| fault(&solver_field(&sc.solver, &e), e.to_string()))?;
+        let mut sim = Simulation::new(self.config(), solver, Box::new(walls))
+            .map_err(|e| fault(sph_field(&e, "domain"), e.to_string()))?;
+        for (k, b) in sc.fluid.iter().enumerate() {
+            sim.add_block(&Bounds::new(b.min.point(), b.max.point()), b.velocity.vector())
+                .map_err(|e| fault(&format!("fluid[{k}]"), e.to_string()))?;
         }
-        for e in &sc.emitters {
-            sim.add_emitter(emitter(e))?;
+        for (k, e) in sc.emitters.iter().enumerate() {
+            sim.add_emitter(emitter(e))
+                .map_err(|err| fault(&format!("emitters[{k}]"), err.to_string()))?;
         }
         Ok(sim)
     }
@@ -575,6 +607,53 @@ impl LoadedScene {
 }
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// A fault at the field `path` of the scene `text` read from `source`, at its line.
+fn located(text: &str, source: &Path, path: &str, message: String) -> SceneError {
+    let (line, column) = locate(text, path).unwrap_or((1, 1));
+    SceneError::Json {
+        path: source.to_path_buf(),
+        line,
+        column,
+        field: Some(path.to_string()),
+        message,
+    }
+}
+
+/// The fluid's parameters as the scene sets them.
+fn fluid_params(sc: &Scene) -> FluidParams {
+    FluidParams {
+        rest_density: sc.rest_density.0,
+        ..FluidParams::with_spacing(sc.spacing.0)
+    }
+}
+
+/// The scene field an `sph-core` error is about: the parameter it names where the scene
+/// has one by that name, `otherwise` else.
+fn sph_field<'a>(e: &SphError, otherwise: &'a str) -> &'a str {
+    match e {
+        SphError::InvalidParameter { name: "spacing", .. } => "spacing",
+        SphError::InvalidParameter {
+            name: "rest_density", ..
+        } => "rest_density",
+        SphError::InvalidParameter { name: "gravity", .. } => "gravity",
+        _ => otherwise,
+    }
+}
+
+/// The solver field a refused parameter names (`solver.density_tolerance`), or `solver`
+/// when the error names no parameter of the solver.
+fn solver_field(choice: &SolverChoice, e: &SceneError) -> String {
+    let named = match e {
+        SceneError::Sph(SphError::InvalidParameter { name, .. }) => Some(*name),
+        _ => None,
+    };
+    let params = serde_json::to_value(choice).unwrap_or_default();
+    match named {
+        Some(name) if params.get(name).is_some() => format!("solver.{name}"),
+        _ => "solver".into(),
+    }
+}
 
 fn inside(b: &Bounds, p: &Point) -> bool {
     (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k])
@@ -728,6 +807,24 @@ mod tests {
         r#""fixed": 0.005}, "limits": {"halve_above": -0.1},"#,
         "scene.json:4:",
         "halve_above"
+    )]
+    #[case::neighbour_grid(
+        r#""max": [0.5, 1.0, 0.5]"#,
+        r#""max": [500, 1.0, 500]"#,
+        "scene.json:6:",
+        "neighbour grid cells"
+    )]
+    #[case::solver_tolerance(
+        r#"{"name": "dfsph"}"#,
+        r#"{"name": "dfsph", "density_tolerance": -1}"#,
+        "scene.json:2:",
+        "solver.density_tolerance"
+    )]
+    #[case::nozzle_radius(
+        r#""radius": 0.04"#,
+        r#""radius": 400"#,
+        "scene.json:8:",
+        "emitters[0].radius"
     )]
     #[case::thin_domain(
         r#""max": [0.5, 1.0, 0.5]"#,
