@@ -264,3 +264,14 @@ fn thinwall_run_names_the_line_of_a_fault_found_when_building(
     assert!(e.contains(&format!("bad.json{line}")) && e.contains(field), "{e}");
     assert!(!out.exists(), "nothing is written for a scene that does not load");
 }
+
+#[test]
+fn a_resume_with_a_frame_missing_is_refused_by_name() {
+    let dir = scratch("missing-frame");
+    let mut stop = |p: &Progress| if p.steps == 20 { Flow::Stop } else { Flow::Continue };
+    let stopped = run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop).unwrap();
+    let last = format!("frame_{:05}.vtk", stopped.frames - 1);
+    std::fs::remove_file(dir.join(&last)).unwrap();
+    let e = run::resume(&dir, &mut go).unwrap_err().to_string();
+    assert!(e.contains(&last) && e.contains("missing"), "{e}");
+}

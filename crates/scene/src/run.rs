@@ -234,7 +234,8 @@ pub fn run(
 ///
 /// # Errors
 /// [`SceneError::Io`] when `out` has no checkpoint or scene; [`SceneError::Invalid`]
-/// for a checkpoint that does not belong to the scene beside it; otherwise as [`run`].
+/// for a checkpoint that does not belong to the scene beside it, or that names a frame
+/// file that is gone (named in the error); otherwise as [`run`].
 pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<Summary> {
     let scene_path = out.join(SCENE_FILE);
     let text = std::fs::read_to_string(&scene_path).map_err(|error| SceneError::Io {
@@ -255,6 +256,7 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         });
     }
     let scene = LoadedScene::from_text(text, &scene_path, &state.base.clone())?;
+    check_frames(out, &scene, &state, &checkpoint_path)?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
     sim.restore(snapshot).map_err(|e| SceneError::Invalid {
@@ -274,6 +276,29 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         state,
     };
     runner.drive(observe)
+}
+
+/// Refuses to resume when a frame the checkpoint names is gone: the run would go on, count
+/// it and list it in `frames.pvd`. The frame is not rewritten, since the checkpoint holds
+/// only the particles of the last one; the run is started anew instead.
+fn check_frames(out: &Path, scene: &LoadedScene, state: &RunState, checkpoint: &Path) -> Result<()> {
+    for index in 0..state.frame_times.len() {
+        for &format in &scene.scene.output.formats {
+            let path = out.join(crate::frames::frame_file_name(index, format));
+            if !path.is_file() {
+                return Err(SceneError::Invalid {
+                    input: path.display().to_string(),
+                    line: None,
+                    field: None,
+                    message: format!(
+                        "frame {index} is missing, though {} names it; start a new run instead",
+                        checkpoint.display()
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses (or clears, with `overwrite`) a directory that holds an earlier run.
