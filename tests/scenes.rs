@@ -275,3 +275,24 @@ fn a_resume_with_a_frame_missing_is_refused_by_name() {
     let e = run::resume(&dir, &mut go).unwrap_err().to_string();
     assert!(e.contains(&last) && e.contains("missing"), "{e}");
 }
+
+#[test]
+fn a_resume_after_a_mesh_changed_is_refused_by_name() {
+    let dir = scratch("changed-mesh");
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["cup.json", "cup.obj"] {
+        std::fs::copy(scenes_dir().join(f), dir.join(f)).unwrap();
+    }
+    let scene = LoadedScene::load(&dir.join("cup.json")).unwrap();
+    let out = dir.join("out");
+    let mut stop = |p: &Progress| if p.steps == 3 { Flow::Stop } else { Flow::Continue };
+    run::run(&scene, &out, RunOptions::default(), &mut stop).unwrap();
+    let mut mesh = std::fs::read_to_string(dir.join("cup.obj")).unwrap();
+    mesh.push_str("# moved\n");
+    std::fs::write(dir.join("cup.obj"), mesh).unwrap();
+    let e = run::resume(&out, &mut go).unwrap_err().to_string();
+    assert!(e.contains("cup.obj") && e.contains("changed"), "{e}");
+    std::fs::remove_file(dir.join("cup.obj")).unwrap();
+    let e = run::resume(&out, &mut go).unwrap_err().to_string();
+    assert!(e.contains("cup.obj"), "{e}");
+}

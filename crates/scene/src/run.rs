@@ -173,11 +173,47 @@ struct Totals {
 struct RunState {
     scene_crc: u32,
     base: PathBuf,
+    /// The files the run read besides the scene (meshes), each with its CRC-32; empty in
+    /// checkpoints from before inputs were fingerprinted, which stay readable.
+    #[serde(default)]
+    inputs: Vec<Input>,
     frame_times: Vec<Real>,
     leaked_ids: Vec<Vec<u32>>,
     totals: Totals,
     wall_seconds: Real,
     resumed: u32,
+}
+
+/// An input file of a run and the CRC-32 of its bytes.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Input {
+    path: PathBuf,
+    crc: u32,
+}
+
+/// The mesh files of the scene's bodies, found from `base` as loading found them, with
+/// their CRC-32s.
+fn fingerprint_inputs(scene: &LoadedScene, base: &Path) -> Result<Vec<Input>> {
+    let mut inputs = Vec::new();
+    for body in &scene.scene.bodies {
+        if let Some(path) = &body.shape.path {
+            let path = base.join(path);
+            let crc = crc_of(&path)?;
+            if !inputs.iter().any(|i: &Input| i.path == path) {
+                inputs.push(Input { path, crc });
+            }
+        }
+    }
+    Ok(inputs)
+}
+
+/// The CRC-32 of the file at `path`.
+fn crc_of(path: &Path) -> Result<u32> {
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    Ok(crc32fast::hash(&bytes))
 }
 
 /// Runs `scene` into `out`, calling `observe` after every step.
@@ -204,11 +240,13 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
+    let inputs = fingerprint_inputs(scene, &base)?;
     prepare_dir(out, options.overwrite)?;
     crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
     let state = RunState {
         scene_crc: crc32fast::hash(scene.text.as_bytes()),
         base,
+        inputs,
         frame_times: Vec::new(),
         leaked_ids: Vec::new(),
         totals: Totals {
@@ -234,8 +272,9 @@ pub fn run(
 ///
 /// # Errors
 /// [`SceneError::Io`] when `out` has no checkpoint or scene; [`SceneError::Invalid`]
-/// for a checkpoint that does not belong to the scene beside it, or that names a frame
-/// file that is gone (named in the error); otherwise as [`run`].
+/// for a checkpoint that does not belong to the scene beside it or to the mesh files it
+/// read, or that names a frame file that is gone (the file is named in the error);
+/// otherwise as [`run`].
 pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<Summary> {
     let scene_path = out.join(SCENE_FILE);
     let text = std::fs::read_to_string(&scene_path).map_err(|error| SceneError::Io {
@@ -254,6 +293,20 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
                 checkpoint_path.display()
             ),
         });
+    }
+    // The meshes are checked before loading reads them, so a changed one is named as such.
+    for input in &state.inputs {
+        if crc_of(&input.path)? != input.crc {
+            return Err(SceneError::Invalid {
+                input: input.path.display().to_string(),
+                line: None,
+                field: None,
+                message: format!(
+                    "changed since {} was written; start a new run instead",
+                    checkpoint_path.display()
+                ),
+            });
+        }
     }
     let scene = LoadedScene::from_text(text, &scene_path, &state.base.clone())?;
     check_frames(out, &scene, &state, &checkpoint_path)?;
@@ -530,4 +583,36 @@ fn pvd(times: &[Real]) -> String {
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_state_from_before_input_fingerprints_still_reads() {
+        let state = RunState {
+            scene_crc: 7,
+            base: PathBuf::from("/scenes"),
+            inputs: vec![Input {
+                path: PathBuf::from("/scenes/cup.obj"),
+                crc: 9,
+            }],
+            frame_times: vec![0.0],
+            leaked_ids: Vec::new(),
+            totals: Totals::default(),
+            wall_seconds: 1.0,
+            resumed: 0,
+        };
+        let mut old = serde_json::to_value(&state).unwrap();
+        old.as_object_mut().unwrap().remove("inputs");
+        let back: RunState = serde_json::from_value(old).unwrap();
+        assert_eq!(
+            back,
+            RunState {
+                inputs: Vec::new(),
+                ..state
+            }
+        );
+    }
 }
