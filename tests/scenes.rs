@@ -189,3 +189,110 @@ fn thinwall_run_names_the_line_of_a_bad_scene() {
     );
     assert!(e.contains("/no/such/scene.json"), "{e}");
 }
+
+/// The pipe scene with a parameter the solver refuses only when the simulation is built.
+fn pipe_that_fails_to_build() -> LoadedScene {
+    let mut scene = pipe("predictive");
+    scene.scene.solver = scene::SolverChoice::Dfsph(sph_core::DfsphParams {
+        density_tolerance: -1.0,
+        ..Default::default()
+    });
+    scene
+}
+
+#[test]
+fn a_scene_refused_at_build_keeps_the_earlier_run_and_writes_nothing() {
+    let dir = scratch("overwrite-refused");
+    let mut stop = |p: &Progress| if p.steps == 3 { Flow::Stop } else { Flow::Continue };
+    run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop).unwrap();
+    let before: Vec<_> = ["scene.json", "checkpoint.bin", "summary.json", "frame_00000.vtk"]
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .into();
+    let overwrite = RunOptions { overwrite: true };
+    let e = run::run(&pipe_that_fails_to_build(), &dir, overwrite, &mut go).unwrap_err();
+    assert!(e.to_string().contains("density_tolerance"), "{e}");
+    let after: Vec<_> = ["scene.json", "checkpoint.bin", "summary.json", "frame_00000.vtk"]
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .into();
+    assert!(before == after, "the earlier run is intact");
+    let fresh = scratch("refused-fresh");
+    run::run(
+        &pipe_that_fails_to_build(),
+        &fresh,
+        RunOptions::default(),
+        &mut go,
+    )
+    .unwrap_err();
+    assert!(!fresh.exists(), "a refused run leaves no directory");
+}
+
+#[rstest]
+#[case::solver(
+    r#"{"name": "dfsph"}"#,
+    r#"{"name": "dfsph", "density_tolerance": -1}"#,
+    ":4:",
+    "solver.density_tolerance"
+)]
+#[case::grid(
+    r#""max": [0.6, 1.0, 0.6]"#,
+    r#""max": [600, 1.0, 600]"#,
+    ":9:",
+    "neighbour grid cells"
+)]
+#[case::nozzle(r#""radius": 0.06"#, r#""radius": 600"#, ":11:", "emitters[0].radius")]
+fn thinwall_run_names_the_line_of_a_fault_found_when_building(
+    #[case] from: &str,
+    #[case] to: &str,
+    #[case] line: &str,
+    #[case] field: &str,
+) {
+    let dir = scratch(&format!("build-fault-{}", field.len()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenes_dir().join("pipe_membrane.json")).unwrap();
+    assert!(text.contains(from), "{from}");
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, text.replacen(from, to, 1)).unwrap();
+    let out = dir.join("out");
+    let args = [
+        "run",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    let e = format!("{:#}", cli(&args).unwrap_err());
+    assert!(e.contains(&format!("bad.json{line}")) && e.contains(field), "{e}");
+    assert!(!out.exists(), "nothing is written for a scene that does not load");
+}
+
+#[test]
+fn a_resume_with_a_frame_missing_is_refused_by_name() {
+    let dir = scratch("missing-frame");
+    let mut stop = |p: &Progress| if p.steps == 20 { Flow::Stop } else { Flow::Continue };
+    let stopped = run::run(&pipe("predictive"), &dir, RunOptions::default(), &mut stop).unwrap();
+    let last = format!("frame_{:05}.vtk", stopped.frames - 1);
+    std::fs::remove_file(dir.join(&last)).unwrap();
+    let e = run::resume(&dir, &mut go).unwrap_err().to_string();
+    assert!(e.contains(&last) && e.contains("missing"), "{e}");
+}
+
+#[test]
+fn a_resume_after_a_mesh_changed_is_refused_by_name() {
+    let dir = scratch("changed-mesh");
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["cup.json", "cup.obj"] {
+        std::fs::copy(scenes_dir().join(f), dir.join(f)).unwrap();
+    }
+    let scene = LoadedScene::load(&dir.join("cup.json")).unwrap();
+    let out = dir.join("out");
+    let mut stop = |p: &Progress| if p.steps == 3 { Flow::Stop } else { Flow::Continue };
+    run::run(&scene, &out, RunOptions::default(), &mut stop).unwrap();
+    let mut mesh = std::fs::read_to_string(dir.join("cup.obj")).unwrap();
+    mesh.push_str("# moved\n");
+    std::fs::write(dir.join("cup.obj"), mesh).unwrap();
+    let e = run::resume(&out, &mut go).unwrap_err().to_string();
+    assert!(e.contains("cup.obj") && e.contains("changed"), "{e}");
+    std::fs::remove_file(dir.join("cup.obj")).unwrap();
+    let e = run::resume(&out, &mut go).unwrap_err().to_string();
+    assert!(e.contains("cup.obj"), "{e}");
+}
