@@ -424,7 +424,7 @@ impl Runner<'_> {
         let rate = self.scene.scene.output.frame_rate.0;
         let mut clock = Instant::now();
         // The same slack as `Simulation::run_until`, so the last step is not one too many.
-        while self.sim.time() < duration * (1.0 - 1e-12) {
+        while !sph_core::time_reached(self.sim.time(), duration) {
             let r = self.sim.step()?;
             let t = &mut self.state.totals;
             t.particle_steps += r.particles as u64;
@@ -451,7 +451,7 @@ impl Runner<'_> {
                 self.counter.record(&f.ids, start, &f.positions)?;
             }
             let due = self.state.frame_times.len() as Real / rate;
-            let last = self.sim.time() >= duration * (1.0 - 1e-12);
+            let last = sph_core::time_reached(self.sim.time(), duration);
             if self.sim.time() >= due * (1.0 - 1e-9) || last {
                 self.state.wall_seconds += clock.elapsed().as_secs_f64();
                 clock = Instant::now();
