@@ -165,6 +165,8 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     std::fs::write(&body, MEMBRANE)?;
     assert!(collide("0").contains("dt"));
     assert!(collide("nan").contains("dt"));
+    let e = collide("-1");
+    assert!(e.contains("--dt must be a positive number of seconds"), "{e}");
     std::fs::write(&input, "x,y,z,vx,vy,vz\n1,2,3,4,5,6\n1,2,3,4,NaN,6\n")?;
     let e = collide("0.1");
     assert!(e.contains("in.csv:3") && e.contains("`vy`"), "{e}");

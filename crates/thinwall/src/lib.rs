@@ -37,7 +37,9 @@ enum Command {
         #[arg(long, default_value = "predictive")]
         mode: Mode,
         /// Time step, seconds.
-        #[arg(long)]
+        // Negative numbers are values here, so `--dt -1` meets the range check below
+        // rather than being read as a flag.
+        #[arg(long, allow_negative_numbers = true)]
         dt: f64,
         /// Particles: a CSV file with header x,y,z,vx,vy,vz.
         #[arg(long)]
