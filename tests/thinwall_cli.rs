@@ -188,6 +188,32 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     Ok(())
 }
 
+#[test]
+fn collide_refuses_an_output_directory_that_does_not_exist() -> anyhow::Result<()> {
+    let d = scratch("no-out-dir");
+    let (body, input) = (d.join("body.json"), d.join("in.csv"));
+    std::fs::write(&body, MEMBRANE)?;
+    std::fs::write(&input, PARTICLES)?;
+    let out = d.join("missing").join("out.csv");
+    let e = run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--dt",
+        "0.1",
+        "--input",
+        path(&input),
+        "--output",
+        path(&out),
+    ])
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("missing") && e.contains("does not exist"), "{e}");
+    assert!(!d.join("missing").exists(), "the directory is not created");
+    Ok(())
+}
+
 /// `results/table1.{json,csv,md}` are what `cargo xtask table1` produces now, within the
 /// stated tolerance of [`crate::committed`], and `docs/results.md` quotes them.
 #[test]

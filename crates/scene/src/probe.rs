@@ -96,7 +96,26 @@ pub fn collide(
 }
 
 /// Writes `x,y,z,vx,vy,vz,hit` rows in input order, atomically.
+///
+/// # Errors
+/// [`SceneError::Invalid`] naming the directory when `path`'s directory does not exist
+/// (it is not created: a mistyped path is refused, not silently made);
+/// [`SceneError::Io`] when the file cannot be written.
 pub fn write_particles(path: &Path, particles: &ParticleTable, hits: &[u32]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.exists() {
+            return Err(SceneError::invalid(
+                dir.display(),
+                "the output file's directory does not exist",
+            ));
+        }
+        if !dir.is_dir() {
+            return Err(SceneError::invalid(
+                dir.display(),
+                "the output file's directory is not a directory",
+            ));
+        }
+    }
     crate::io::write_atomic(path, |w| {
         let io = |error| SceneError::Io {
             path: path.to_path_buf(),
