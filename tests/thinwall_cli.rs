@@ -214,6 +214,32 @@ fn collide_refuses_an_output_directory_that_does_not_exist() -> anyhow::Result<(
     Ok(())
 }
 
+#[test]
+fn collide_refuses_a_row_that_cannot_be_moved() -> anyhow::Result<()> {
+    let d = scratch("unmovable");
+    let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
+    std::fs::write(&body, MEMBRANE)?;
+    // Row 3 (line 3) moves 1e10 m/s for 1e300 s: its new position is not a number.
+    std::fs::write(&input, "x,y,z,vx,vy,vz\n-3,5,0,1,0,0\n-3,5,0,1e10,0,0\n")?;
+    let e = run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--dt",
+        "1e300",
+        "--input",
+        path(&input),
+        "--output",
+        path(&out),
+    ])
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("in.csv:3"), "{e}");
+    assert!(!out.exists(), "nothing is written");
+    Ok(())
+}
+
 /// `results/table1.{json,csv,md}` are what `cargo xtask table1` produces now, within the
 /// stated tolerance of [`crate::committed`], and `docs/results.md` quotes them.
 #[test]

@@ -2,7 +2,7 @@
 //! written to another CSV file, so anyone can check the collision step against their own
 //! reference.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use collide_core::math::{Point, Real, Vector};
 use collide_core::{Body, Particles, PassReport};
@@ -18,6 +18,10 @@ pub struct ParticleTable {
     pub positions: Vec<Point>,
     /// Velocities, m/s.
     pub velocities: Vec<Vector>,
+    /// The file the rows came from, for errors.
+    pub source: PathBuf,
+    /// Each row's 1-based line in `source`, for errors.
+    pub lines: Vec<usize>,
 }
 
 const IN_HEADER: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
@@ -45,7 +49,10 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
             ),
         ));
     }
-    let mut table = ParticleTable::default();
+    let mut table = ParticleTable {
+        source: source.to_path_buf(),
+        ..ParticleTable::default()
+    };
     for (i, line) in lines {
         let n = i + 1;
         if line.trim().is_empty() {
@@ -67,17 +74,39 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
         }
         table.positions.push(Point::new(v[0], v[1], v[2]));
         table.velocities.push(Vector::new(v[3], v[4], v[5]));
+        table.lines.push(n);
     }
     Ok(table)
 }
 
 /// One step of `dt` seconds for every particle against `body`; returns the hit counts.
+///
+/// # Errors
+/// [`SceneError::Invalid`] naming the row's file and line when a particle's straight-line
+/// end point `p + v·dt` is not finite (the pass would leave it where it is, unreported),
+/// or when the collision step refuses the pass.
 pub fn collide(
     body: &LoadedBody,
     mode: Mode,
     dt: Real,
     particles: &mut ParticleTable,
 ) -> Result<(Vec<u32>, PassReport)> {
+    let unmovable = particles
+        .positions
+        .iter()
+        .zip(&particles.velocities)
+        .position(|(p, v)| !(p.coords + v * dt).iter().all(|c| c.is_finite()));
+    if let Some(i) = unmovable {
+        return Err(SceneError::Invalid {
+            input: particles.source.display().to_string(),
+            line: particles.lines.get(i).copied(),
+            field: None,
+            message: format!(
+                "particle {} cannot be moved by dt = {dt} s: position + velocity * dt is not finite",
+                i + 1
+            ),
+        });
+    }
     let d = &body.desc;
     let b = Body::new(&body.grid)
         .with_thickness(d.thickness.0)
