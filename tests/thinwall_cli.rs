@@ -240,6 +240,42 @@ fn collide_refuses_a_row_that_cannot_be_moved() -> anyhow::Result<()> {
     Ok(())
 }
 
+#[test]
+fn json_faults_are_told_in_plain_words() -> anyhow::Result<()> {
+    let d = scratch("json-words");
+    let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
+    std::fs::write(&input, PARTICLES)?;
+    let collide = || {
+        run(&[
+            "collide",
+            "--body",
+            path(&body),
+            "--dt",
+            "0.1",
+            "--input",
+            path(&input),
+            "--output",
+            path(&out),
+        ])
+        .map(|_| ())
+    };
+    std::fs::write(&body, "[]")?;
+    let e = collide().unwrap_err().to_string();
+    assert!(
+        e.contains("body.json:1:1") && e.contains("expected a JSON object") && e.contains("array"),
+        "{e}"
+    );
+    // A byte-order mark, as some editors write, is not a fault.
+    std::fs::write(&body, format!("\u{feff}{MEMBRANE}"))?;
+    collide()?;
+    // Nor does it move the columns of a fault.
+    std::fs::write(&body, "{\"shape\": 3}")?;
+    let plain = collide().unwrap_err().to_string();
+    std::fs::write(&body, "\u{feff}{\"shape\": 3}")?;
+    assert_eq!(collide().unwrap_err().to_string(), plain);
+    Ok(())
+}
+
 /// `results/table1.{json,csv,md}` are what `cargo xtask table1` produces now, within the
 /// stated tolerance of [`crate::committed`], and `docs/results.md` quotes them.
 #[test]

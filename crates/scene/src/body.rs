@@ -305,16 +305,32 @@ pub fn parse_body(text: &str, source: &Path) -> Result<BodyDesc> {
     Ok(desc)
 }
 
-/// Deserializes JSON, reporting a fault with the file, line, column and field path.
+/// Deserializes a JSON object, reporting a fault with the file, line, column and field
+/// path. A leading byte-order mark (which some editors write) is skipped; columns count
+/// from after it.
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source: &Path) -> Result<T> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let de = &mut serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(de).map_err(|e| json_error(source, e))?;
+    let value: T = serde_path_to_error::deserialize(de).map_err(|e| json_error(source, text, e))?;
     Ok(value)
 }
 
-fn json_error(path: &Path, e: serde_path_to_error::Error<serde_json::Error>) -> SceneError {
+fn json_error(path: &Path, text: &str, e: serde_path_to_error::Error<serde_json::Error>) -> SceneError {
     let field = e.path().to_string();
     let inner = e.into_inner();
+    // Serde's words for a top-level value of the wrong kind ("invalid length 2") name the
+    // struct's insides, not the file's fault: say what the file holds instead.
+    if inner.is_data()
+        && let Some((found, line, column)) = top_level_non_object(text)
+    {
+        return SceneError::Json {
+            path: path.to_path_buf(),
+            line,
+            column,
+            field: None,
+            message: format!("expected a JSON object (`{{...}}`) at the top level, found {found}"),
+        };
+    }
     let message = inner.to_string();
     let message = message.split(" at line ").next().unwrap_or_default();
     SceneError::Json {
@@ -324,6 +340,25 @@ fn json_error(path: &Path, e: serde_path_to_error::Error<serde_json::Error>) -> 
         field: (field != ".").then_some(field),
         message: message.to_string(),
     }
+}
+
+/// What the top-level value of `text` is, with its 1-based line and column, when it is
+/// not an object.
+fn top_level_non_object(text: &str) -> Option<(&'static str, usize, usize)> {
+    let start = text.find(|c: char| !c.is_ascii_whitespace())?;
+    let found = match text[start..].chars().next()? {
+        '{' => return None,
+        '[' => "an array",
+        '"' => "a string",
+        't' | 'f' => "a boolean",
+        'n' => "null",
+        '-' | '0'..='9' => "a number",
+        _ => return None,
+    };
+    let before = &text[..start];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().unwrap_or_default().chars().count() + 1;
+    Some((found, line, column))
 }
 
 /// Reads `path` and builds its grid (meshes are found relative to the file).
