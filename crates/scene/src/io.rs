@@ -23,16 +23,62 @@ fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> SceneError + '_ {
 }
 
 /// Loads an OBJ or STL mesh (by extension, case-insensitive).
+///
+/// # Errors
+/// [`SceneError::Io`] for a file that cannot be read; [`SceneError::Invalid`] naming the
+/// path for a directory, for an OBJ file that is not text (at the first line that is
+/// not) and for an STL file that is neither ASCII nor binary STL;
+/// [`SceneError::UnknownMeshFormat`] for another extension; [`SceneError::Sdf`] for a
+/// mesh the codec refuses.
 pub fn load_mesh(path: &Path) -> Result<TriMesh> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let file = File::open(path).map_err(io_err(path))?;
-    let reader = BufReader::new(file);
+    // Opening a directory succeeds on some systems; reading it then fails with words
+    // ("read error") that do not say why.
+    if path.is_dir() {
+        return Err(SceneError::invalid(
+            path.display(),
+            "is a directory, not a mesh file",
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let not_a_mesh = |line: Option<usize>, why: String| SceneError::Invalid {
+        input: path.display().to_string(),
+        line,
+        field: None,
+        message: format!("not an OBJ or STL file: {why}"),
+    };
     match ext.as_deref() {
-        Some("obj") => TriMesh::read_obj(reader).map_err(sdf_err(path)),
-        Some("stl") => TriMesh::read_stl(reader).map_err(sdf_err(path)),
+        Some("obj") => {
+            // The OBJ codec reports bytes that are not text as "read error"; find the line.
+            if let Err(e) = std::str::from_utf8(&bytes) {
+                let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+                return Err(not_a_mesh(Some(line), "this line is not UTF-8 text".into()));
+            }
+            TriMesh::read_obj(bytes.as_slice()).map_err(sdf_err(path))
+        }
+        Some("stl") => {
+            // Not ASCII, so binary: an 80-byte header, a triangle count and 50 bytes a
+            // triangle. A shorter file fails in the codec as "failed to fill whole buffer".
+            if !bytes.starts_with(b"solid ") {
+                let count = bytes
+                    .get(80..84)
+                    .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64);
+                let needed = count.map_or(84, |n| 84 + 50 * n);
+                if (bytes.len() as u64) < needed {
+                    return Err(not_a_mesh(
+                        None,
+                        format!(
+                            "neither ASCII STL (starting `solid `) nor binary STL ({} bytes, {needed} needed)",
+                            bytes.len()
+                        ),
+                    ));
+                }
+            }
+            TriMesh::read_stl(std::io::Cursor::new(bytes)).map_err(sdf_err(path))
+        }
         _ => Err(SceneError::UnknownMeshFormat(path.to_path_buf())),
     }
 }
@@ -143,6 +189,24 @@ mod tests {
         let txt = d.join("mesh.ply");
         std::fs::write(&txt, b"ply").unwrap();
         assert!(matches!(load_mesh(&txt), Err(SceneError::UnknownMeshFormat(_))));
+        let dir = d.join("dir.obj");
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = load_mesh(&dir).unwrap_err().to_string();
+        assert!(e.contains("dir.obj") && e.contains("is a directory"), "{e}");
+        let junk = d.join("junk.obj");
+        std::fs::write(&junk, b"v 0 0 0\n\xff\xfe\x00\x01 garbage\n").unwrap();
+        let e = load_mesh(&junk).unwrap_err().to_string();
+        assert!(
+            e.contains("junk.obj:2") && e.contains("not an OBJ or STL file"),
+            "{e}"
+        );
+        let junk = d.join("junk.stl");
+        std::fs::write(&junk, b"\xff\xfe garbage").unwrap();
+        let e = load_mesh(&junk).unwrap_err().to_string();
+        assert!(
+            e.contains("junk.stl") && e.contains("not an OBJ or STL file"),
+            "{e}"
+        );
         let cache = d.join("grid.bin");
         std::fs::write(&cache, b"TWSDFGRD\x01\x00\x00\x00").unwrap();
         let e = load_grid(&cache).unwrap_err().to_string();
