@@ -165,6 +165,8 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     std::fs::write(&body, MEMBRANE)?;
     assert!(collide("0").contains("dt"));
     assert!(collide("nan").contains("dt"));
+    let e = collide("-1");
+    assert!(e.contains("--dt must be a positive number of seconds"), "{e}");
     std::fs::write(&input, "x,y,z,vx,vy,vz\n1,2,3,4,5,6\n1,2,3,4,NaN,6\n")?;
     let e = collide("0.1");
     assert!(e.contains("in.csv:3") && e.contains("`vy`"), "{e}");
@@ -183,6 +185,94 @@ fn bad_input_names_the_file_line_and_field() -> anyhow::Result<()> {
     .unwrap_err();
     assert!(e.to_string().contains("teleport"), "{e}");
     assert!(!out.exists(), "nothing is written when the input is refused");
+    Ok(())
+}
+
+#[test]
+fn collide_refuses_an_output_directory_that_does_not_exist() -> anyhow::Result<()> {
+    let d = scratch("no-out-dir");
+    let (body, input) = (d.join("body.json"), d.join("in.csv"));
+    std::fs::write(&body, MEMBRANE)?;
+    std::fs::write(&input, PARTICLES)?;
+    let out = d.join("missing").join("out.csv");
+    let e = run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--dt",
+        "0.1",
+        "--input",
+        path(&input),
+        "--output",
+        path(&out),
+    ])
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("missing") && e.contains("does not exist"), "{e}");
+    assert!(!d.join("missing").exists(), "the directory is not created");
+    Ok(())
+}
+
+#[test]
+fn collide_refuses_a_row_that_cannot_be_moved() -> anyhow::Result<()> {
+    let d = scratch("unmovable");
+    let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
+    std::fs::write(&body, MEMBRANE)?;
+    // Row 3 (line 3) moves 1e10 m/s for 1e300 s: its new position is not a number.
+    std::fs::write(&input, "x,y,z,vx,vy,vz\n-3,5,0,1,0,0\n-3,5,0,1e10,0,0\n")?;
+    let e = run(&[
+        "collide",
+        "--body",
+        path(&body),
+        "--dt",
+        "1e300",
+        "--input",
+        path(&input),
+        "--output",
+        path(&out),
+    ])
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("in.csv:3"), "{e}");
+    assert!(!out.exists(), "nothing is written");
+    Ok(())
+}
+
+#[test]
+fn json_faults_are_told_in_plain_words() -> anyhow::Result<()> {
+    let d = scratch("json-words");
+    let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
+    std::fs::write(&input, PARTICLES)?;
+    let collide = || {
+        run(&[
+            "collide",
+            "--body",
+            path(&body),
+            "--dt",
+            "0.1",
+            "--input",
+            path(&input),
+            "--output",
+            path(&out),
+        ])
+        .map(|_| ())
+    };
+    std::fs::write(&body, "[]")?;
+    let e = collide().unwrap_err().to_string();
+    assert!(
+        e.contains("body.json:1:1") && e.contains("expected a JSON object") && e.contains("array"),
+        "{e}"
+    );
+    // A byte-order mark, as some editors write, is not a fault.
+    std::fs::write(&body, format!("\u{feff}{MEMBRANE}"))?;
+    collide()?;
+    // Nor does it move the columns of a fault.
+    std::fs::write(&body, "{\"shape\": 3}")?;
+    let plain = collide().unwrap_err().to_string();
+    std::fs::write(&body, "\u{feff}{\"shape\": 3}")?;
+    assert_eq!(collide().unwrap_err().to_string(), plain);
     Ok(())
 }
 
