@@ -26,9 +26,9 @@
 use std::path::{Path, PathBuf};
 
 use fluid_walls::{SdfWalls, Wall};
-use sph_core::neighbour::MAX_CELLS;
 use sph_core::{
-    Bounds, Emitter, FluidParams, Limits, Point, Real, Simulation, SimulationConfig, SphError, TimeStep,
+    Bounds, Emitter, FluidParams, Limits, NeighbourGrid, Point, Real, Simulation, SimulationConfig, SphError,
+    TimeStep,
 };
 
 use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, build_body, parse_json};
@@ -363,19 +363,13 @@ impl LoadedScene {
         }
         for (k, e) in scene.emitters.iter().enumerate() {
             let emitter = emitter(e);
-            emitter
-                .validate()
-                .map_err(|err| fault(&format!("emitters[{k}]"), err.to_string()))?;
-            // An empty disc is sph-core's sign of a radius of too many spacings.
-            if emitter.disc_size(s) == 0 {
-                return Err(fault(
-                    &format!("emitters[{k}].radius"),
-                    format!(
-                        "{:.3e} particle spacings: the nozzle's disc would be too large to lay out",
-                        e.radius.0 / s
-                    ),
-                ));
-            }
+            emitter.validate_at(s).map_err(|err| {
+                let field = match err {
+                    SphError::TooLarge { .. } => format!("emitters[{k}].radius"),
+                    _ => format!("emitters[{k}]"),
+                };
+                fault(&field, err.to_string())
+            })?;
             if !inside(&domain, &emitter.center) {
                 return Err(fault(
                     &format!("emitters[{k}].center"),
@@ -422,22 +416,8 @@ impl LoadedScene {
         fluid
             .validate()
             .map_err(|e| fault(sph_field(&e, "spacing"), e.to_string()))?;
-        let h = fluid.support();
-        let cells: Real = (0..3)
-            .map(|k| {
-                ((scene.domain.max.0[k] - scene.domain.min.0[k]) / h)
-                    .ceil()
-                    .max(1.0)
-            })
-            .product();
-        if cells > MAX_CELLS as Real {
-            return Err(fault(
-                "domain",
-                format!(
-                    "neighbour grid cells: {cells:.3e} (cells of the support radius {h} m) exceed the limit of {MAX_CELLS}; shrink the domain or coarsen the spacing"
-                ),
-            ));
-        }
+        NeighbourGrid::cell_dims(&domain, fluid.support())
+            .map_err(|e| fault("domain", format!("{e}; shrink the domain or coarsen the spacing")))?;
         scene
             .solver
             .build()

@@ -115,12 +115,13 @@ impl ChunkLists {
 }
 
 impl NeighbourGrid {
-    /// A grid over `domain` (metres) for support radius `h` (metres).
+    /// The cells per axis of a grid over `domain` (metres) for support radius `h`
+    /// (metres), without allocating it: what [`NeighbourGrid::new`] would build, so a
+    /// caller can refuse a domain before building anything.
     ///
     /// # Errors
-    /// [`SphError::InvalidParameter`] for a non-positive `h` or an empty domain, and
-    /// [`SphError::TooLarge`] when the grid would have more than [`MAX_CELLS`] cells.
-    pub fn new(domain: &Bounds, h: Real) -> Result<Self> {
+    /// As [`NeighbourGrid::new`].
+    pub fn cell_dims(domain: &Bounds, h: Real) -> Result<[usize; 3]> {
         crate::error::positive("support radius", h)?;
         if !domain.is_valid() {
             return Err(SphError::InvalidParameter {
@@ -148,12 +149,22 @@ impl NeighbourGrid {
                 limit: MAX_CELLS,
             });
         }
+        Ok(dims)
+    }
+
+    /// A grid over `domain` (metres) for support radius `h` (metres).
+    ///
+    /// # Errors
+    /// [`SphError::InvalidParameter`] for a non-positive `h` or an empty domain, and
+    /// [`SphError::TooLarge`] when the grid would have more than [`MAX_CELLS`] cells.
+    pub fn new(domain: &Bounds, h: Real) -> Result<Self> {
+        let dims = Self::cell_dims(domain, h)?;
         Ok(Self {
             origin: domain.min,
             h,
             inv_h: 1.0 / h,
             dims,
-            cell_start: vec![0; total as usize + 1],
+            cell_start: vec![0; dims.iter().product::<usize>() + 1],
             cells: Vec::new(),
             order: Vec::new(),
             lists: Vec::new(),

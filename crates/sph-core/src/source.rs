@@ -112,6 +112,24 @@ impl Emitter {
         Ok(())
     }
 
+    /// Checks the fields and that the nozzle's disc can be laid out at `spacing`
+    /// (metres): what a simulation checks when the nozzle is added.
+    ///
+    /// # Errors
+    /// As [`Emitter::validate`], and [`SphError::TooLarge`] for a radius of more than
+    /// ten thousand spacings.
+    pub fn validate_at(&self, spacing: Real) -> Result<()> {
+        self.validate()?;
+        if self.radius / spacing > MAX_DISC_STEPS {
+            return Err(SphError::TooLarge {
+                what: "nozzle radius in particle spacings",
+                requested: (self.radius / spacing) as u64,
+                limit: MAX_DISC_STEPS as u64,
+            });
+        }
+        Ok(())
+    }
+
     /// Particles per disc at `spacing` (metres; 0 for a spacing that is not positive or
     /// is below a ten-thousandth of the radius).
     pub fn disc_size(&self, spacing: Real) -> usize {
@@ -166,14 +184,7 @@ impl EmitterState {
     }
 
     pub(crate) fn new(emitter: Emitter, spacing: Real) -> Result<Self> {
-        emitter.validate()?;
-        if emitter.radius / spacing > MAX_DISC_STEPS {
-            return Err(SphError::TooLarge {
-                what: "nozzle radius in particle spacings",
-                requested: (emitter.radius / spacing) as u64,
-                limit: MAX_DISC_STEPS as u64,
-            });
-        }
+        emitter.validate_at(spacing)?;
         let direction = emitter.direction.normalize();
         Ok(Self {
             emitter,
