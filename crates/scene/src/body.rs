@@ -277,6 +277,18 @@ pub struct LoadedBody {
     pub geometry: Geometry,
     /// The distance field.
     pub grid: SdfGrid,
+    /// The mesh file it was read from, if it is a mesh.
+    pub mesh_file: Option<MeshFile>,
+}
+
+/// A mesh file a body was read from: the path it was found at and the CRC-32 of the bytes
+/// read, so that a resumed run can tell whether the file changed since.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MeshFile {
+    /// The file, as found from the description's directory.
+    pub path: PathBuf,
+    /// CRC-32 of its bytes.
+    pub crc: u32,
 }
 
 impl LoadedBody {
@@ -418,7 +430,9 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             let mut opts = MeshSdfOptions::default().with_sign(sign);
             opts.max_distance = desc.max_distance.map(|d| d.0);
             let (grid, _) = mesh_to_grid(mesh, spec, &opts).map_err(|error| SceneError::Sdf {
-                path: mesh_file.unwrap_or_else(|| source.to_path_buf()),
+                path: mesh_file
+                    .as_ref()
+                    .map_or_else(|| source.to_path_buf(), |m| m.path.clone()),
                 error,
             })?;
             if side == Side::Inverted {
@@ -443,7 +457,12 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             }
         }
     };
-    Ok(LoadedBody { desc, geometry, grid })
+    Ok(LoadedBody {
+        desc,
+        geometry,
+        grid,
+        mesh_file,
+    })
 }
 
 /// The one conversion of a description into its geometry: the analytic shape, or the mesh
@@ -452,7 +471,7 @@ fn geometry(
     desc: &BodyDesc,
     base: &Path,
     invalid: &impl Fn(&str, String) -> SceneError,
-) -> Result<(Geometry, Option<PathBuf>)> {
+) -> Result<(Geometry, Option<MeshFile>)> {
     let s = &desc.shape;
     // A hand-built description may lack a field that parsing would have required.
     let missing = |field: &str| {
@@ -496,8 +515,8 @@ fn geometry(
         }),
         ShapeKind::Mesh => {
             let full = base.join(s.path.as_ref().ok_or_else(|| missing("path"))?);
-            let mesh = crate::io::load_mesh(&full)?;
-            mesh_file = Some(full);
+            let (mesh, crc) = crate::io::load_mesh_with_crc(&full)?;
+            mesh_file = Some(MeshFile { path: full, crc });
             Surface::Mesh(Arc::new(mesh))
         }
     };
@@ -511,7 +530,7 @@ fn geometry(
     // The surface is valid, so what is left is a solid without an inside.
     let geometry = Geometry::new(surface, side).map_err(|e| {
         let what = match &mesh_file {
-            Some(file) => format!("mesh {}: ", file.display()),
+            Some(file) => format!("mesh {}: ", file.path.display()),
             None => String::new(),
         };
         let why = match e {

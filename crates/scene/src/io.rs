@@ -31,6 +31,15 @@ fn sdf_err(path: &Path) -> impl FnOnce(sdf_grid::SdfError) -> SceneError + '_ {
 /// [`SceneError::UnknownMeshFormat`] for another extension; [`SceneError::Sdf`] for a
 /// mesh the codec refuses.
 pub fn load_mesh(path: &Path) -> Result<TriMesh> {
+    load_mesh_with_crc(path).map(|(mesh, _)| mesh)
+}
+
+/// [`load_mesh`], with the CRC-32 of the bytes it read, so a run can tell later whether
+/// the file changed without reading it again.
+///
+/// # Errors
+/// As [`load_mesh`].
+pub fn load_mesh_with_crc(path: &Path) -> Result<(TriMesh, u32)> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -44,6 +53,7 @@ pub fn load_mesh(path: &Path) -> Result<TriMesh> {
         ));
     }
     let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let crc = crc32fast::hash(&bytes);
     let not_a_mesh = |line: Option<usize>, why: String| SceneError::Invalid {
         input: path.display().to_string(),
         line,
@@ -57,7 +67,9 @@ pub fn load_mesh(path: &Path) -> Result<TriMesh> {
                 let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
                 return Err(not_a_mesh(Some(line), "this line is not UTF-8 text".into()));
             }
-            TriMesh::read_obj(bytes.as_slice()).map_err(sdf_err(path))
+            TriMesh::read_obj(bytes.as_slice())
+                .map(|m| (m, crc))
+                .map_err(sdf_err(path))
         }
         Some("stl") => {
             // Not ASCII, so binary: an 80-byte header, a triangle count and 50 bytes a
@@ -77,7 +89,9 @@ pub fn load_mesh(path: &Path) -> Result<TriMesh> {
                     ));
                 }
             }
-            TriMesh::read_stl(std::io::Cursor::new(bytes)).map_err(sdf_err(path))
+            TriMesh::read_stl(std::io::Cursor::new(bytes))
+                .map(|m| (m, crc))
+                .map_err(sdf_err(path))
         }
         _ => Err(SceneError::UnknownMeshFormat(path.to_path_buf())),
     }

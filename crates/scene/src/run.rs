@@ -191,29 +191,19 @@ struct Input {
     crc: u32,
 }
 
-/// The mesh files of the scene's bodies, found from `base` as loading found them, with
-/// their CRC-32s.
-fn fingerprint_inputs(scene: &LoadedScene, base: &Path) -> Result<Vec<Input>> {
-    let mut inputs = Vec::new();
-    for body in &scene.scene.bodies {
-        if let Some(path) = &body.shape.path {
-            let path = base.join(path);
-            let crc = crc_of(&path)?;
-            if !inputs.iter().any(|i: &Input| i.path == path) {
-                inputs.push(Input { path, crc });
-            }
+/// The mesh files of the scene's bodies, each once, with the CRC-32 of the bytes loading
+/// read.
+fn fingerprint_inputs(scene: &LoadedScene) -> Vec<Input> {
+    let mut inputs: Vec<Input> = Vec::new();
+    for file in scene.bodies.iter().filter_map(|b| b.mesh_file.as_ref()) {
+        if !inputs.iter().any(|i| i.path == file.path) {
+            inputs.push(Input {
+                path: file.path.clone(),
+                crc: file.crc,
+            });
         }
     }
-    Ok(inputs)
-}
-
-/// The CRC-32 of the file at `path`.
-fn crc_of(path: &Path) -> Result<u32> {
-    let bytes = std::fs::read(path).map_err(|error| SceneError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
-    Ok(crc32fast::hash(&bytes))
+    inputs
 }
 
 /// Runs `scene` into `out`, calling `observe` after every step.
@@ -240,7 +230,7 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
-    let inputs = fingerprint_inputs(scene, &base)?;
+    let inputs = fingerprint_inputs(scene);
     prepare_dir(out, options.overwrite)?;
     crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
     let state = RunState {
@@ -294,21 +284,26 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
             ),
         });
     }
-    // The meshes are checked before loading reads them, so a changed one is named as such.
-    for input in &state.inputs {
-        if crc_of(&input.path)? != input.crc {
-            return Err(SceneError::Invalid {
-                input: input.path.display().to_string(),
-                line: None,
-                field: None,
-                message: format!(
-                    "changed since {} was written; start a new run instead",
-                    checkpoint_path.display()
-                ),
-            });
-        }
-    }
     let scene = LoadedScene::from_text(text, &scene_path, &state.base.clone())?;
+    // The scene is the same, so its meshes come in the same order; a checkpoint from
+    // before inputs were fingerprinted has none to compare.
+    let now = fingerprint_inputs(&scene);
+    if let Some((_, changed)) = state
+        .inputs
+        .iter()
+        .zip(&now)
+        .find(|(then, now)| then.crc != now.crc)
+    {
+        return Err(SceneError::Invalid {
+            input: changed.path.display().to_string(),
+            line: None,
+            field: None,
+            message: format!(
+                "changed since {} was written; start a new run instead",
+                checkpoint_path.display()
+            ),
+        });
+    }
     check_frames(out, &scene, &state, &checkpoint_path)?;
     let mut sim = scene.build()?;
     sim.track_motion(true);

@@ -108,6 +108,7 @@ fn membrane() -> LoadedBody {
         desc,
         geometry: Geometry::new(Surface::Shape(rect), Side::Shell).unwrap(),
         grid: SdfGrid::from_values(spec, FieldKind::Unsigned, values).unwrap(),
+        mesh_file: None,
     }
 }
 
