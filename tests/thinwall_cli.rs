@@ -33,6 +33,24 @@ const MEMBRANE: &str = r#"{
 
 const PARTICLES: &str = "x,y,z,vx,vy,vz\n-4,4.1,0,5,-5,0\n-3,5,0,1,0,0\n-4,3.9,0,5,5,0\n";
 
+/// `thinwall collide` of `input` against `body` over `dt` seconds into `output`, with the
+/// error's message on failure.
+fn collide(body: &Path, dt: &str, input: &Path, output: &Path) -> Result<(), String> {
+    run(&[
+        "collide",
+        "--body",
+        path(body),
+        "--dt",
+        dt,
+        "--input",
+        path(input),
+        "--output",
+        path(output),
+    ])
+    .map(|_| ())
+    .map_err(|e| e.to_string())
+}
+
 fn rows(text: &str) -> Vec<Vec<f64>> {
     text.lines()
         .skip(1)
@@ -195,20 +213,7 @@ fn collide_refuses_an_output_directory_that_does_not_exist() -> anyhow::Result<(
     std::fs::write(&body, MEMBRANE)?;
     std::fs::write(&input, PARTICLES)?;
     let out = d.join("missing").join("out.csv");
-    let e = run(&[
-        "collide",
-        "--body",
-        path(&body),
-        "--dt",
-        "0.1",
-        "--input",
-        path(&input),
-        "--output",
-        path(&out),
-    ])
-    .map(|_| ())
-    .unwrap_err()
-    .to_string();
+    let e = collide(&body, "0.1", &input, &out).unwrap_err();
     assert!(e.contains("missing") && e.contains("does not exist"), "{e}");
     assert!(!d.join("missing").exists(), "the directory is not created");
     Ok(())
@@ -221,20 +226,7 @@ fn collide_refuses_a_row_that_cannot_be_moved() -> anyhow::Result<()> {
     std::fs::write(&body, MEMBRANE)?;
     // Row 3 (line 3) moves 1e10 m/s for 1e300 s: its new position is not a number.
     std::fs::write(&input, "x,y,z,vx,vy,vz\n-3,5,0,1,0,0\n-3,5,0,1e10,0,0\n")?;
-    let e = run(&[
-        "collide",
-        "--body",
-        path(&body),
-        "--dt",
-        "1e300",
-        "--input",
-        path(&input),
-        "--output",
-        path(&out),
-    ])
-    .map(|_| ())
-    .unwrap_err()
-    .to_string();
+    let e = collide(&body, "1e300", &input, &out).unwrap_err();
     assert!(e.contains("in.csv:3"), "{e}");
     assert!(!out.exists(), "nothing is written");
     Ok(())
@@ -245,34 +237,21 @@ fn json_faults_are_told_in_plain_words() -> anyhow::Result<()> {
     let d = scratch("json-words");
     let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
     std::fs::write(&input, PARTICLES)?;
-    let collide = || {
-        run(&[
-            "collide",
-            "--body",
-            path(&body),
-            "--dt",
-            "0.1",
-            "--input",
-            path(&input),
-            "--output",
-            path(&out),
-        ])
-        .map(|_| ())
-    };
+    let attempt = || collide(&body, "0.1", &input, &out);
     std::fs::write(&body, "[]")?;
-    let e = collide().unwrap_err().to_string();
+    let e = attempt().unwrap_err();
     assert!(
         e.contains("body.json:1:1") && e.contains("expected a JSON object") && e.contains("array"),
         "{e}"
     );
     // A byte-order mark, as some editors write, is not a fault.
     std::fs::write(&body, format!("\u{feff}{MEMBRANE}"))?;
-    collide()?;
+    attempt().map_err(anyhow::Error::msg)?;
     // Nor does it move the columns of a fault.
     std::fs::write(&body, "{\"shape\": 3}")?;
-    let plain = collide().unwrap_err().to_string();
+    let plain = attempt().unwrap_err();
     std::fs::write(&body, "\u{feff}{\"shape\": 3}")?;
-    assert_eq!(collide().unwrap_err().to_string(), plain);
+    assert_eq!(attempt().unwrap_err(), plain);
     Ok(())
 }
 
