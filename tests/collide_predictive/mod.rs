@@ -5,4 +5,5 @@ mod accuracy;
 mod behaviour;
 mod common;
 mod invariants;
+mod moving;
 mod table1;

@@ -4,6 +4,7 @@ use sdf_grid::math::Real;
 use sdf_grid::{FieldKind, SdfGrid};
 
 use crate::error::{CollideError, Result};
+use crate::motion::StepMotion;
 
 /// The smallest shell thickness, in cell sizes, that an unsigned field can represent
 /// (`sqrt(3)/2`): half a cell diagonal, the largest distance from a cell's nodes to a
@@ -20,9 +21,11 @@ pub enum BodyKind {
     Shell,
 }
 
-/// A static body, in the world frame of its grid.
+/// A body: its grid (in the body's own frame), contact parameters, and its motion over
+/// the step when it moves.
 ///
-/// Defaults: thickness 0 m, restitution 1 (elastic, as in the paper), friction 0.
+/// Defaults: thickness 0 m, restitution 1 (elastic, as in the paper), friction 0, no
+/// motion (the grid's frame is the world's, and the body is still).
 /// Builder methods do not check; [`Body::validate`] does, and every pass calls it.
 #[derive(Clone, Copy, Debug)]
 pub struct Body<'g> {
@@ -30,6 +33,7 @@ pub struct Body<'g> {
     thickness: Real,
     restitution: Real,
     friction: Real,
+    motion: Option<StepMotion>,
 }
 
 impl<'g> Body<'g> {
@@ -40,7 +44,22 @@ impl<'g> Body<'g> {
             thickness: 0.0,
             restitution: 1.0,
             friction: 0.0,
+            motion: None,
         }
+    }
+
+    /// The body moves over the step by `motion` (see [`StepMotion`]): a particle is
+    /// resolved against the grid in the body's frame, and its response uses its velocity
+    /// relative to the body's surface. Without a motion the body is still and its grid's
+    /// frame is the world's.
+    pub fn with_motion(mut self, motion: StepMotion) -> Self {
+        self.motion = Some(motion);
+        self
+    }
+
+    /// The body's motion over the step, `None` for a still body.
+    pub fn motion(&self) -> Option<&StepMotion> {
+        self.motion.as_ref()
     }
 
     /// Collision thickness in metres: particles are kept where `phi >= thickness`.

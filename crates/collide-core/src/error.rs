@@ -49,6 +49,9 @@ pub enum CollideError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A body motion that cannot be followed (not finite, or not a rigid motion).
+    #[error("invalid body motion: {0}")]
+    InvalidMotion(String),
     /// A combination of body and mode that the mode does not handle.
     #[error("unsupported: {0}")]
     Unsupported(&'static str),

@@ -1,10 +1,26 @@
 //! The contract shared by Thinwall's particle-versus-SDF collision modes.
 //!
 //! A collision pass takes a batch of particles at the start of a step (positions in
-//! metres and velocities in m/s, world frame, as [`Particles`]), a static [`Body`] (an
+//! metres and velocities in m/s, world frame, as [`Particles`]), a [`Body`] (an
 //! [`SdfGrid`](sdf_grid::SdfGrid), solid or shell, with a `thickness` in metres, a
-//! `restitution` and a `friction`) and a step `dt` in seconds, and leaves every particle
-//! at its end-of-step state, returning a [`PassReport`].
+//! `restitution` and a `friction`, and, when it moves, its [`StepMotion`] over the step)
+//! and a step `dt` in seconds, and leaves every particle at its end-of-step state,
+//! returning a [`PassReport`].
+//!
+//! # Moving bodies
+//!
+//! A body's grid stays in the body's own frame; its [`StepMotion`] says where that frame
+//! is during the step. The driver reads the field at the particle's position relative to
+//! the body and culls with a bound on the particle's path relative to the body
+//! ([`RelativePath::length_bound`]), so culling stays exact. What is exact per mode:
+//! against a body that only translates, the relative path is a straight line and every
+//! mode resolves it as it resolves a still body's, with the response applied to the
+//! velocity relative to the surface (the provided
+//! [`CollisionMode::resolve_moving_particle`]); against a turning body the relative path
+//! is a curve, which the provided method replaces by its chord from start to end (the
+//! mode's method on the linearised relative motion), and which a mode may follow
+//! instead (the exact predictive mode walks it as chords within a stated tolerance). A
+//! still body takes none of these paths: its results are those of a body without motion.
 //!
 //! # Design
 //!
@@ -43,14 +59,16 @@
 
 pub mod body;
 pub mod error;
+pub mod motion;
 pub mod pass;
 pub mod response;
 
 pub use body::{Body, BodyKind, SHELL_BLUR_FACTOR, validate_time_step};
 pub use error::{CollideError, Result};
+pub use motion::{Pose, RelativePath, StepMotion, Trajectory, rotation_vector};
 pub use pass::{
     CHUNK_SIZE, CollisionMode, NoCollision, ParticleOutcome, Particles, PassOptions, PassReport, StepContext,
-    map_chunks, resolve_one, run_pass,
+    map_chunks, resolve_chord, resolve_one, run_pass,
 };
 pub use response::{contact_response, unit_or_none};
 pub use sdf_grid::math;

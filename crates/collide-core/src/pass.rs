@@ -7,6 +7,7 @@ use sdf_grid::math::{Point, Real, Vector};
 
 use crate::body::{Body, validate_time_step};
 use crate::error::{CollideError, Result};
+use crate::motion::{RelativePath, StepMotion};
 
 /// Particles per parallel work item. Fixed, so that the split never depends on the number
 /// of threads.
@@ -215,6 +216,32 @@ pub trait CollisionMode: Send + Sync {
         velocity: &mut Vector,
     ) -> ParticleOutcome;
 
+    /// Resolves one particle's step against a moving body ([`Body::motion`]): on entry
+    /// `position` (world, metres) and `velocity` (world, m/s) are the start state, `path`
+    /// is the particle's free path seen from the body's frame and `start_distance =
+    /// phi(path.at(0))`; on return both hold the end-of-step state in the world.
+    ///
+    /// The provided method resolves the step's chord in the body's frame, from where the
+    /// particle starts to where its free path ends, both relative to the body, with
+    /// [`CollisionMode::resolve_particle`] as if the body were still, and maps the result
+    /// to the world at the step's end, adding the body's velocity at the end point to the
+    /// relative velocity. For a body that only translates the chord is the relative path
+    /// itself, so this is the mode's static method applied to the relative motion, with
+    /// the response on the velocity relative to the surface. For a turning body it is that
+    /// method on the linearised relative motion; a mode that follows the curved path
+    /// overrides this.
+    fn resolve_moving_particle(
+        &self,
+        ctx: &StepContext<'_>,
+        motion: &StepMotion,
+        path: &RelativePath<'_>,
+        start_distance: Real,
+        position: &mut Point,
+        velocity: &mut Vector,
+    ) -> ParticleOutcome {
+        resolve_chord(self, ctx, motion, path, start_distance, position, velocity)
+    }
+
     /// Resolves a batch with default [`PassOptions`].
     fn resolve(&self, body: &Body<'_>, particles: Particles<'_>, dt: Real) -> Result<PassReport> {
         self.resolve_with(body, particles, dt, &PassOptions::default())
@@ -349,6 +376,9 @@ pub fn resolve_one<M: CollisionMode + ?Sized>(
     v: &mut Vector,
     report: &mut PassReport,
 ) -> u32 {
+    if let Some(motion) = ctx.body.motion() {
+        return resolve_one_moving(mode, ctx, motion, cull, p, v, report);
+    }
     let dt = ctx.dt;
     let t = ctx.thickness;
     // Slack on the cull bound covers rounding in the two distance evaluations.
@@ -387,6 +417,92 @@ pub fn resolve_one<M: CollisionMode + ?Sized>(
     );
     report.add(&o);
     o.contacts
+}
+
+/// [`resolve_one`] for a moving body: the same checks, with the distance read in the
+/// body's frame and the cull bound taken over the particle's path relative to the body.
+#[inline]
+fn resolve_one_moving<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    motion: &StepMotion,
+    cull: bool,
+    p: &mut Point,
+    v: &mut Vector,
+    report: &mut PassReport,
+) -> u32 {
+    let dt = ctx.dt;
+    let t = ctx.thickness;
+    let step = *v * dt;
+    if !(p.coords.iter().all(|c| c.is_finite()) && step.iter().all(|c| c.is_finite())) {
+        report.skipped_non_finite += 1;
+        return 0;
+    }
+    let path = RelativePath::new(motion, p, v, 0.0, dt);
+    let reach = path.length_bound();
+    let q = path.at(0.0);
+    if !(reach.is_finite() && q.coords.iter().all(|c| c.is_finite())) {
+        report.skipped_non_finite += 1;
+        return 0;
+    }
+    report.tested += 1;
+    // The path relative to the body is no longer than `reach`, so a clearance above the
+    // field's Lipschitz constant times it cannot be closed this step.
+    let reach = reach * ctx.lipschitz * (1.0 + 1e-9);
+    let slack = 1e-12 * ctx.cell_size;
+    if cull && ctx.grid.lower_bound(&q) - t - slack > reach {
+        *p += *v * dt;
+        report.culled += 1;
+        return 0;
+    }
+    let phi = ctx.grid.distance(&q);
+    if phi < t {
+        report.started_inside += 1;
+    }
+    if cull && phi - t - slack > reach {
+        *p += *v * dt;
+        report.culled += 1;
+        return 0;
+    }
+    let o = mode.resolve_moving_particle(ctx, motion, &path, phi, p, v);
+    debug_assert!(
+        p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
+        "{} produced NaN against a moving body",
+        mode.name()
+    );
+    report.add(&o);
+    o.contacts
+}
+
+/// The provided [`CollisionMode::resolve_moving_particle`]: the step's chord in the
+/// body's frame, resolved as against a still body, then mapped to the world at the
+/// step's end. A particle without contact ends at exactly `p + v dt`.
+pub fn resolve_chord<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    motion: &StepMotion,
+    path: &RelativePath<'_>,
+    start_distance: Real,
+    position: &mut Point,
+    velocity: &mut Vector,
+) -> ParticleOutcome {
+    let dt = ctx.dt;
+    let mut q = path.at(0.0);
+    let mut u = if motion.is_rotating() {
+        (path.at(dt) - q) / dt
+    } else {
+        path.straight_velocity()
+    };
+    let o = mode.resolve_particle(ctx, start_distance, &mut q, &mut u);
+    if o.contacts == 0 && !o.projected {
+        *position += *velocity * dt;
+        return o;
+    }
+    let end = motion.pose_at(dt);
+    let x = end.to_world(&q);
+    *velocity = end.rotation * u + motion.point_velocity(&x, dt);
+    *position = x;
+    o
 }
 
 /// The mode that ignores the body: every particle moves freely. A reference for tables

@@ -2,7 +2,9 @@
 //! restitution and friction, repeated bounces within the step.
 
 use collide_core::math::{Point, Real, Vector};
-use collide_core::{BodyKind, ParticleOutcome, StepContext, contact_response, unit_or_none};
+use collide_core::{
+    BodyKind, ParticleOutcome, RelativePath, StepContext, StepMotion, contact_response, unit_or_none,
+};
 use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
@@ -324,4 +326,115 @@ fn polish(
         }
     }
     None
+}
+
+/// One particle against a turning body, exact variant: the path relative to the body is
+/// a curve, walked as chords that [`RelativePath::pieces`] proves within
+/// `opts.curve_tolerance` cell sizes of it, each chord by the exact time of impact. At a
+/// contact the velocity relative to the body's surface there is reflected with the
+/// body's restitution and friction, the surface velocity added back, and the rest of the
+/// step walked again from the contact (so the chords follow the new path). Chord ends lie
+/// on the true path, so the end point is exact; between them the path is within the
+/// tolerance of the chords the walk checked.
+///
+/// `position` and `velocity` are the world start state; `phi0 = phi(path.at(0))`.
+pub(crate) fn resolve_curved(
+    opts: &PredictiveOptions,
+    ctx: &StepContext<'_>,
+    motion: &StepMotion,
+    phi0: Real,
+    position: &mut Point,
+    velocity: &mut Vector,
+) -> ParticleOutcome {
+    let grid = ctx.grid;
+    let level = ctx.thickness;
+    let h = ctx.cell_size;
+    let margin = opts.contact_margin * h;
+    let tolerance = opts.curve_tolerance * h;
+    let smooth = ctx.body.kind() == BodyKind::Solid;
+    let dt = ctx.dt;
+    let mut out = ParticleOutcome::default();
+    let mut x = *position;
+    let mut v = *velocity;
+    // Seconds into the step of `x`, and the particle in the body's frame then.
+    let mut s = 0.0;
+    let mut q = RelativePath::new(motion, &x, &v, 0.0, dt).at(0.0);
+    let mut phi = phi0;
+    if phi0 < level {
+        let u = motion
+            .start()
+            .rotation
+            .inverse_transform_vector(&(v - motion.point_velocity(&x, 0.0)));
+        q = project_out(grid, q, &u, level, margin, opts.projection_iterations);
+        x = motion.start().to_world(&q);
+        out.projected = true;
+        phi = Real::NEG_INFINITY;
+    }
+    loop {
+        let remaining = dt - s;
+        let path = RelativePath::new(motion, &x, &v, s, remaining);
+        let n = path.pieces(tolerance);
+        let mut a = q;
+        let mut a_time = 0.0;
+        let mut hit = None;
+        for k in 1..=n {
+            let b_time = remaining * (k as Real / n as Real);
+            let b = path.at(b_time);
+            let span = b_time - a_time;
+            let u = (b - a) / span;
+            if let Some(found) = first_hit(
+                grid,
+                &a,
+                &u,
+                u.norm(),
+                span,
+                level,
+                0.0,
+                [phi, Real::NEG_INFINITY],
+            ) {
+                hit = Some((a + u * found.time, u, a_time + found.time));
+                break;
+            }
+            (a, a_time, phi) = (b, b_time, Real::NEG_INFINITY);
+        }
+        let Some((contact, u, t_hit)) = hit else {
+            // The free path's end, in the world: the expression a path without contact
+            // ends at.
+            x += v * remaining;
+            break;
+        };
+        let at = s + t_hit;
+        let pose = motion.pose_at(at);
+        if out.contacts >= opts.max_bounces {
+            // Stay at the last contact point, carried with the body to the step's end.
+            out.bounce_limit_reached = true;
+            let end = motion.pose_at(dt);
+            x = end.to_world(&contact);
+            v = motion.point_velocity(&x, dt);
+            break;
+        }
+        let normal = contact_normal(grid, smooth, &contact, &u, None);
+        let world_contact = pose.to_world(&contact);
+        let surface = motion.point_velocity(&world_contact, at);
+        let world_normal = pose.rotation * normal;
+        v = contact_response(&(v - surface), &world_normal, ctx.restitution, ctx.friction) + surface;
+        q = contact + normal * margin;
+        for _ in 0..4 {
+            let d = grid.distance(&q);
+            if d >= level {
+                break;
+            }
+            q += normal * (level - d + margin);
+        }
+        x = pose.to_world(&q);
+        s = at;
+        phi = Real::NEG_INFINITY;
+        out.contacts += 1;
+    }
+    *position = x;
+    *velocity = v;
+    if out.contacts > 0 || out.projected {
+        out.residual_penetration = ctx.penetration_at(&motion.pose_at(dt).to_body(&x));
+    }
+    out
 }

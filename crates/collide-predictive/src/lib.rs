@@ -100,7 +100,9 @@ mod paper;
 pub mod toi;
 
 use collide_core::math::{Point, Real, Vector};
-use collide_core::{Body, CollideError, CollisionMode, ParticleOutcome, Result, StepContext};
+use collide_core::{
+    Body, CollideError, CollisionMode, ParticleOutcome, RelativePath, Result, StepContext, StepMotion,
+};
 
 pub use toi::time_of_impact;
 
@@ -128,6 +130,10 @@ pub struct PredictiveOptions {
     /// Most gradient steps to move a particle that starts inside out of the body (exact
     /// variant). Default 8.
     pub projection_iterations: u32,
+    /// Against a turning body, how far the chords walked may stray from the particle's
+    /// curved path relative to the body, in cell sizes (exact variant; in `(0, 0.1]`, and
+    /// below the shell's thickness). Default `1e-3`.
+    pub curve_tolerance: Real,
 }
 
 impl Default for PredictiveOptions {
@@ -137,6 +143,7 @@ impl Default for PredictiveOptions {
             max_bounces: 8,
             contact_margin: 1e-9,
             projection_iterations: 8,
+            curve_tolerance: 1e-3,
         }
     }
 }
@@ -157,6 +164,12 @@ impl PredictiveOptions {
     /// Sets the contact margin, in cell sizes.
     pub fn with_contact_margin(mut self, contact_margin: Real) -> Self {
         self.contact_margin = contact_margin;
+        self
+    }
+
+    /// Sets the chord tolerance against turning bodies, in cell sizes.
+    pub fn with_curve_tolerance(mut self, curve_tolerance: Real) -> Self {
+        self.curve_tolerance = curve_tolerance;
         self
     }
 
@@ -208,7 +221,30 @@ impl CollisionMode for Predictive {
                 reason: format!("must be in [0, 0.01] cell sizes, got {}", o.contact_margin),
             });
         }
+        if !(o.curve_tolerance > 0.0 && o.curve_tolerance <= 0.1) {
+            return Err(CollideError::InvalidOption {
+                name: "curve_tolerance",
+                reason: format!("must be in (0, 0.1] cell sizes, got {}", o.curve_tolerance),
+            });
+        }
         Ok(())
+    }
+
+    fn resolve_moving_particle(
+        &self,
+        ctx: &StepContext<'_>,
+        motion: &StepMotion,
+        path: &RelativePath<'_>,
+        start_distance: Real,
+        position: &mut Point,
+        velocity: &mut Vector,
+    ) -> ParticleOutcome {
+        match self.options.variant {
+            Variant::Exact if motion.is_rotating() => {
+                exact::resolve_curved(&self.options, ctx, motion, start_distance, position, velocity)
+            }
+            _ => collide_core::resolve_chord(self, ctx, motion, path, start_distance, position, velocity),
+        }
     }
 
     fn resolve_particle(

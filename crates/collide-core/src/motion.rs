@@ -1,0 +1,469 @@
+//! Rigid motion of a body: its pose (the map from the body as generated to the world) and
+//! how it moves over one step, and the path of a particle seen from the moving body.
+//!
+//! A body's grid never moves: it stays in the frame the body was generated in, and a
+//! [`Pose`] maps that frame to the world, `X = R x + T`. Over one step a moving body
+//! follows a [`StepMotion`]: one point of the body (the pivot) moves at a constant
+//! velocity and the body turns at a constant angular velocity about it (a screw motion).
+//! That is exact for a body with a constant linear and angular velocity; a body on any
+//! other path is given the screw motion between its poses at the step's two ends, exact
+//! at both ends and of second order in between.
+//!
+//! A particle that moves in a straight line in the world follows a curve in the frame of
+//! a rotating body ([`RelativePath`]); the modes walk it as straight chords, as many as
+//! [`RelativePath::pieces`] proves enough for a stated tolerance.
+
+use sdf_grid::math::na::UnitQuaternion;
+use sdf_grid::math::{Point, Real, Vector};
+
+use crate::error::{CollideError, Result};
+
+/// A rigid map from a body's own frame (its grid's) to the world: `X = rotation * x +
+/// translation`, metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// The rotation, a unit quaternion.
+    pub rotation: UnitQuaternion<Real>,
+    /// The translation, metres (world).
+    pub translation: Vector,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl Pose {
+    /// The body as generated.
+    pub fn identity() -> Self {
+        Self {
+            rotation: UnitQuaternion::identity(),
+            translation: Vector::zeros(),
+        }
+    }
+
+    /// The pose `X = rotation * x + translation`.
+    pub fn new(rotation: UnitQuaternion<Real>, translation: Vector) -> Self {
+        Self {
+            rotation,
+            translation,
+        }
+    }
+
+    /// The world position of the body point `x`, metres.
+    #[inline]
+    pub fn to_world(&self, x: &Point) -> Point {
+        self.rotation * x + self.translation
+    }
+
+    /// The body point at world position `x`, metres.
+    #[inline]
+    pub fn to_body(&self, x: &Point) -> Point {
+        self.rotation.inverse_transform_point(&(x - self.translation))
+    }
+
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.rotation
+            .coords
+            .iter()
+            .chain(self.translation.iter())
+            .all(|c| c.is_finite())
+    }
+}
+
+/// The rotation by `|theta|` radians about `theta / |theta|` (identity for zero).
+#[inline]
+pub fn rotation_vector(theta: &Vector) -> UnitQuaternion<Real> {
+    UnitQuaternion::from_scaled_axis(*theta)
+}
+
+/// How a body moves over one step: starting at `start`, the body point `pivot` moves at
+/// `linear_velocity` and the body turns at `angular_velocity` about it (world frame, m/s
+/// and rad/s, constant over the step).
+///
+/// At `s` seconds into the step the pose is `R(s) = Rot(angular_velocity s) R0` with the
+/// pivot at `R0 pivot + T0 + linear_velocity s`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepMotion {
+    start: Pose,
+    pivot: Point,
+    pivot_start: Point,
+    linear_velocity: Vector,
+    angular_velocity: Vector,
+}
+
+impl StepMotion {
+    /// The motion from `start`, with the body point `pivot` (body frame, metres) moving at
+    /// `linear_velocity` (m/s) and the body turning at `angular_velocity` (axis times rad/s)
+    /// about it, both in the world frame.
+    ///
+    /// # Errors
+    /// [`CollideError::InvalidMotion`] when a value is not finite or the rotation is not a
+    /// unit quaternion to 1e-9.
+    pub fn new(start: Pose, pivot: Point, linear_velocity: Vector, angular_velocity: Vector) -> Result<Self> {
+        let finite = start.is_finite()
+            && pivot
+                .iter()
+                .chain(linear_velocity.iter())
+                .chain(angular_velocity.iter())
+                .all(|c| c.is_finite());
+        if !finite {
+            return Err(CollideError::InvalidMotion(
+                "a pose or velocity that is not finite".into(),
+            ));
+        }
+        let norm = start.rotation.coords.norm();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(CollideError::InvalidMotion(format!(
+                "the rotation quaternion has norm {norm}, not 1"
+            )));
+        }
+        Ok(Self {
+            start,
+            pivot,
+            pivot_start: start.to_world(&pivot),
+            linear_velocity,
+            angular_velocity,
+        })
+    }
+
+    /// The screw motion that carries the body from `start` to `end` in `dt` seconds, about
+    /// the body point `pivot`: the pivot moves on the straight line between its two world
+    /// positions, and the body turns by the shorter rotation between the two orientations
+    /// (at most half a turn a step).
+    ///
+    /// # Errors
+    /// [`CollideError::InvalidTimeStep`] for a `dt` that is not positive and finite, and
+    /// [`CollideError::InvalidMotion`] for a pose that is not finite.
+    pub fn between(start: Pose, end: Pose, pivot: Point, dt: Real) -> Result<Self> {
+        crate::body::validate_time_step(dt)?;
+        if !end.is_finite() {
+            return Err(CollideError::InvalidMotion(
+                "an end pose that is not finite".into(),
+            ));
+        }
+        let linear = (end.to_world(&pivot) - start.to_world(&pivot)) / dt;
+        let turn = end.rotation * start.rotation.inverse();
+        Self::new(start, pivot, linear, turn.scaled_axis() / dt)
+    }
+
+    /// The pose at the step's start.
+    pub fn start(&self) -> &Pose {
+        &self.start
+    }
+
+    /// The body point whose world position moves in a straight line, metres (body frame).
+    pub fn pivot(&self) -> Point {
+        self.pivot
+    }
+
+    /// The velocity of the pivot, m/s (world).
+    pub fn linear_velocity(&self) -> Vector {
+        self.linear_velocity
+    }
+
+    /// The angular velocity, axis times rad/s (world).
+    pub fn angular_velocity(&self) -> Vector {
+        self.angular_velocity
+    }
+
+    /// Whether the body turns during the step. A body that only translates sees every
+    /// particle's path as a straight line in its frame.
+    pub fn is_rotating(&self) -> bool {
+        self.angular_velocity != Vector::zeros()
+    }
+
+    /// The world position of the pivot at `s` seconds into the step, metres.
+    #[inline]
+    pub fn pivot_at(&self, s: Real) -> Point {
+        self.pivot_start + self.linear_velocity * s
+    }
+
+    /// The rotation at `s` seconds into the step.
+    #[inline]
+    pub fn rotation_at(&self, s: Real) -> UnitQuaternion<Real> {
+        if self.is_rotating() {
+            rotation_vector(&(self.angular_velocity * s)) * self.start.rotation
+        } else {
+            self.start.rotation
+        }
+    }
+
+    /// The pose at `s` seconds into the step.
+    pub fn pose_at(&self, s: Real) -> Pose {
+        let rotation = self.rotation_at(s);
+        let translation = self.pivot_at(s) - rotation * self.pivot;
+        Pose {
+            rotation,
+            translation,
+        }
+    }
+
+    /// The velocity of the body's material point at world position `x` at `s` seconds
+    /// into the step, m/s: `V + w x (x - pivot(s))`.
+    #[inline]
+    pub fn point_velocity(&self, x: &Point, s: Real) -> Vector {
+        self.linear_velocity + self.angular_velocity.cross(&(x - self.pivot_at(s)))
+    }
+
+    /// The fastest any body point within `radius` metres of the pivot moves, m/s.
+    pub fn surface_speed_within(&self, radius: Real) -> Real {
+        self.linear_velocity.norm() + self.angular_velocity.norm() * radius
+    }
+}
+
+/// A body's pose as a function of time: the map from the body as generated to the world
+/// at `t` seconds of scene time.
+pub trait Trajectory: Send + Sync + std::fmt::Debug {
+    /// The pose at `t` seconds.
+    fn pose_at(&self, t: Real) -> Pose;
+
+    /// The body point (body frame, metres) about which a step's screw motion is taken.
+    fn pivot(&self) -> Point;
+
+    /// The motion over the step from `t` to `t + dt` seconds. The provided method is the
+    /// screw motion between the poses at the two ends ([`StepMotion::between`]); a
+    /// trajectory that is itself a screw motion returns it exactly.
+    ///
+    /// # Errors
+    /// [`CollideError::InvalidTimeStep`] or [`CollideError::InvalidMotion`] as
+    /// [`StepMotion::between`].
+    fn step_motion(&self, t: Real, dt: Real) -> Result<StepMotion> {
+        StepMotion::between(self.pose_at(t), self.pose_at(t + dt), self.pivot(), dt)
+    }
+}
+
+/// A particle's straight world path, from `start` (world, metres) at `time` seconds into
+/// the step with `velocity` (m/s), for `duration` seconds, seen from the frame of a body
+/// moving by `motion`.
+///
+/// In the body's frame the path is `q(s) = R(time + s)^T (d + r s) + pivot`, with
+/// `d = start - pivot(time)` and `r = velocity - linear_velocity`: a straight line when
+/// the body does not turn, a curve when it does.
+#[derive(Clone, Copy, Debug)]
+pub struct RelativePath<'m> {
+    motion: &'m StepMotion,
+    time: Real,
+    duration: Real,
+    offset: Vector,
+    relative_velocity: Vector,
+}
+
+impl<'m> RelativePath<'m> {
+    /// The path of a particle at `start` with `velocity` from `time` seconds into the step,
+    /// for `duration` seconds.
+    pub fn new(motion: &'m StepMotion, start: &Point, velocity: &Vector, time: Real, duration: Real) -> Self {
+        Self {
+            motion,
+            time,
+            duration,
+            offset: start - motion.pivot_at(time),
+            relative_velocity: velocity - motion.linear_velocity,
+        }
+    }
+
+    /// Seconds the path lasts.
+    pub fn duration(&self) -> Real {
+        self.duration
+    }
+
+    /// The body-frame point at `s` seconds along the path, metres.
+    #[inline]
+    pub fn at(&self, s: Real) -> Point {
+        let u = self.offset + self.relative_velocity * s;
+        Point::from(
+            self.motion
+                .rotation_at(self.time + s)
+                .inverse_transform_vector(&u)
+                + self.motion.pivot.coords,
+        )
+    }
+
+    /// The body-frame velocity of a body that does not turn, m/s: the path is then the
+    /// straight line `at(0) + s * straight_velocity()`.
+    #[inline]
+    pub fn straight_velocity(&self) -> Vector {
+        self.motion
+            .start
+            .rotation
+            .inverse_transform_vector(&self.relative_velocity)
+    }
+
+    /// A bound on the path's length in the body's frame, metres:
+    /// `duration (|r| + |w| (|d| + |r| duration))`, since its speed there is
+    /// `|r - w x (d + r s)|`.
+    pub fn length_bound(&self) -> Real {
+        let r = self.relative_velocity.norm();
+        let w = self.motion.angular_velocity.norm();
+        self.duration * (r + w * (self.offset.norm() + r * self.duration))
+    }
+
+    /// A bound on the path's curvature term `|q''|`, m/s^2: `|w| (2 |r| + |w| (|d| + |r|
+    /// duration))`, from `q'' = R^T (w x (w x u) - 2 w x r)` with `u = d + r s`.
+    pub fn acceleration_bound(&self) -> Real {
+        let r = self.relative_velocity.norm();
+        let w = self.motion.angular_velocity.norm();
+        w * (2.0 * r + w * (self.offset.norm() + r * self.duration))
+    }
+
+    /// The number of equal pieces whose chords stay within `tolerance` metres of the path:
+    /// a chord over `delta` seconds deviates from the curve by at most
+    /// `acceleration_bound() delta^2 / 8`. 1 for a body that does not turn.
+    ///
+    /// # Panics
+    /// When `tolerance` is not positive: a broken invariant of the caller.
+    pub fn pieces(&self, tolerance: Real) -> usize {
+        assert!(
+            tolerance > 0.0,
+            "chord tolerance must be positive, got {tolerance}"
+        );
+        let a = self.acceleration_bound();
+        if a == 0.0 {
+            return 1;
+        }
+        let n = self.duration * (a / (8.0 * tolerance)).sqrt();
+        // Saturates: a path needing more pieces than that cannot be walked at all.
+        (n.ceil() as usize).max(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use std::f64::consts::PI;
+
+    fn random_vector(rng: &mut impl Rng, scale: Real) -> Vector {
+        Vector::new(
+            rng.random_range(-scale..scale),
+            rng.random_range(-scale..scale),
+            rng.random_range(-scale..scale),
+        )
+    }
+
+    #[test]
+    fn constant_motion_matches_its_formula() {
+        // X(t) = c + V t + Rot(w t)(x - c).
+        let c = Point::new(0.3, -0.2, 0.1);
+        let vel = Vector::new(0.5, 0.0, -1.0);
+        let w = Vector::new(0.0, 2.0, 1.0);
+        let m = StepMotion::new(Pose::identity(), c, vel, w).unwrap();
+        let x = Point::new(1.0, 2.0, 3.0);
+        for t in [0.0, 0.1, 0.7, 3.0] {
+            let expected = c + vel * t + rotation_vector(&(w * t)) * (x - c);
+            assert!((m.pose_at(t).to_world(&x) - expected).norm() < 1e-12, "t = {t}");
+        }
+    }
+
+    #[test]
+    fn between_recovers_the_screw_motion() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..200 {
+            let start = Pose::new(
+                rotation_vector(&random_vector(&mut rng, 2.0)),
+                random_vector(&mut rng, 1.0),
+            );
+            let pivot = Point::from(random_vector(&mut rng, 1.0));
+            let w = random_vector(&mut rng, 1.0);
+            let m = StepMotion::new(start, pivot, random_vector(&mut rng, 3.0), w).unwrap();
+            let dt = 0.5;
+            let again = StepMotion::between(start, m.pose_at(dt), pivot, dt).unwrap();
+            assert!((again.angular_velocity() - w).norm() < 1e-9);
+            let x = Point::from(random_vector(&mut rng, 1.0));
+            for s in [0.0, 0.2, 0.5] {
+                assert!((again.pose_at(s).to_world(&x) - m.pose_at(s).to_world(&x)).norm() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn relative_path_is_the_body_frame_image_of_the_world_path() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..200 {
+            let start = Pose::new(
+                rotation_vector(&random_vector(&mut rng, 2.0)),
+                random_vector(&mut rng, 1.0),
+            );
+            let m = StepMotion::new(
+                start,
+                Point::from(random_vector(&mut rng, 1.0)),
+                random_vector(&mut rng, 2.0),
+                random_vector(&mut rng, 5.0),
+            )
+            .unwrap();
+            let p = Point::from(random_vector(&mut rng, 1.0));
+            let v = random_vector(&mut rng, 3.0);
+            let t0 = rng.random_range(0.0..0.05);
+            let path = RelativePath::new(&m, &p, &v, t0, 0.1);
+            for s in [0.0, 0.03, 0.1] {
+                let q = m.pose_at(t0 + s).to_body(&(p + v * s));
+                assert!((path.at(s) - q).norm() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn chords_stay_within_the_tolerance_and_the_length_bound_holds() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        for _ in 0..300 {
+            let m = StepMotion::new(
+                Pose::new(
+                    rotation_vector(&random_vector(&mut rng, 2.0)),
+                    random_vector(&mut rng, 1.0),
+                ),
+                Point::from(random_vector(&mut rng, 1.0)),
+                random_vector(&mut rng, 2.0),
+                random_vector(&mut rng, 10.0),
+            )
+            .unwrap();
+            let p = Point::from(random_vector(&mut rng, 1.0));
+            let v = random_vector(&mut rng, 4.0);
+            let dt = rng.random_range(0.001..0.2);
+            let path = RelativePath::new(&m, &p, &v, 0.0, dt);
+            let tol = 1e-4;
+            let n = path.pieces(tol);
+            let mut worst: Real = 0.0;
+            let mut length = 0.0;
+            for k in 0..n {
+                let (s0, s1) = (dt * k as Real / n as Real, dt * (k + 1) as Real / n as Real);
+                let (a, b) = (path.at(s0), path.at(s1));
+                for j in 1..16 {
+                    let f = j as Real / 16.0;
+                    let on_curve = path.at(s0 + f * (s1 - s0));
+                    worst = worst.max((on_curve - (a + (b - a) * f)).norm());
+                    length += (on_curve - path.at(s0 + (f - 1.0 / 16.0) * (s1 - s0))).norm();
+                }
+                length += (b - path.at(s0 + 15.0 / 16.0 * (s1 - s0))).norm();
+            }
+            assert!(worst <= tol * (1.0 + 1e-9), "{worst} with {n} pieces");
+            assert!(length <= path.length_bound() * (1.0 + 1e-9) + 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_half_turn_a_step_is_found_the_short_way() {
+        let start = Pose::identity();
+        let end = Pose::new(rotation_vector(&(Vector::z() * (0.9 * PI))), Vector::zeros());
+        let m = StepMotion::between(start, end, Point::origin(), 1.0).unwrap();
+        assert!((m.angular_velocity() - Vector::z() * (0.9 * PI)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn refuses_bad_motion() {
+        let bad = Vector::new(Real::NAN, 0.0, 0.0);
+        assert!(StepMotion::new(Pose::identity(), Point::origin(), bad, Vector::zeros()).is_err());
+        let q = UnitQuaternion::new_unchecked(sdf_grid::math::na::Quaternion::new(2.0, 0.0, 0.0, 0.0));
+        assert!(
+            StepMotion::new(
+                Pose::new(q, Vector::zeros()),
+                Point::origin(),
+                Vector::zeros(),
+                Vector::zeros()
+            )
+            .is_err()
+        );
+        assert!(StepMotion::between(Pose::identity(), Pose::identity(), Point::origin(), 0.0).is_err());
+    }
+}
