@@ -16,6 +16,9 @@ pub struct WallSample {
     pub distance: Real,
     /// Unit normal of the surface, pointing into the fluid (towards larger `distance`).
     pub normal: Vector,
+    /// Velocity of the wall's material at the particle's position, m/s (world): zero for
+    /// a still wall.
+    pub velocity: Vector,
 }
 
 /// Counts of one collision pass, summed over walls: a particle tested against two walls
@@ -52,17 +55,40 @@ impl BoundaryReport {
 }
 
 /// The walls of a scene, as the solver sees them.
+///
+/// Walls may move: [`Boundary::set_time`] puts them where they are at a time, the wall
+/// samples are taken there, and [`Boundary::advance`] moves them with the particles over
+/// the step that starts then. Still walls ignore the time.
 pub trait Boundary: Send + Sync {
     /// Whether there are no walls, so the solver can skip every wall term.
     fn is_empty(&self) -> bool;
+
+    /// Puts moving walls at their poses at `time` seconds: the samples of
+    /// [`Boundary::for_each_wall`], [`Boundary::wall_speed`] and
+    /// [`Boundary::project_out`] are taken there, and [`Boundary::advance`] starts there.
+    /// The solver calls it before every use at a new time.
+    ///
+    /// # Errors
+    /// Whatever the walls refuse (a motion that cannot be followed).
+    fn set_time(&mut self, time: Real) -> Result<(), BoundaryError> {
+        let _ = time;
+        Ok(())
+    }
+
+    /// The fastest any wall's surface moves at the time set, m/s (0 for still walls): the
+    /// solver's CFL number and step control count it with the particles' speeds.
+    fn wall_speed(&self) -> Real {
+        0.0
+    }
 
     /// Calls `f` for each wall whose surface may lie within `reach` metres of `p`.
     /// Walls farther away may be reported too; the wall term vanishes there.
     fn for_each_wall(&self, p: &Point, reach: Real, f: &mut dyn FnMut(WallSample));
 
-    /// Moves every particle from `positions` with `velocities` over `dt` seconds and
-    /// resolves its contacts with the walls: on return both arrays hold the end-of-step
-    /// state. A particle with no contact ends at `p + v dt`.
+    /// Moves every particle from `positions` with `velocities` over `dt` seconds from the
+    /// time set ([`Boundary::set_time`]) and resolves its contacts with the walls, moving
+    /// over the same step: on return both arrays hold the end-of-step state. A particle
+    /// with no contact ends at `p + v dt`.
     ///
     /// # Errors
     /// Whatever the walls refuse (a step or thickness the collision mode cannot handle).

@@ -40,6 +40,8 @@ pub struct Simulation {
     density_kernel: DensityKernel,
     wall_volume: Vec<Real>,
     wall_gradient: Vec<Vector>,
+    /// `∇Z · v_wall` per particle; empty while every wall is still.
+    wall_motion: Vec<Real>,
     time: Real,
     steps: u64,
     prepared: bool,
@@ -101,6 +103,7 @@ impl Simulation {
             density_kernel,
             wall_volume: Vec::new(),
             wall_gradient: Vec::new(),
+            wall_motion: Vec::new(),
             time: 0.0,
             steps: 0,
             prepared: false,
@@ -230,6 +233,7 @@ impl Simulation {
         }
         self.prepared = true;
         self.measured = false;
+        self.boundary.set_time(self.time).map_err(SphError::Boundary)?;
         self.boundary
             .project_out(&mut self.fluid.positions)
             .map_err(SphError::Boundary)
@@ -240,6 +244,9 @@ impl Simulation {
             TimeStep::Fixed(dt) => dt,
             TimeStep::Cfl { number, min, max } => {
                 let s = self.config.fluid.spacing;
+                // Moving walls limit the step as the fluid does (a NaN speed stays NaN).
+                let walls = self.boundary.wall_speed();
+                let max_speed = if walls > max_speed { walls } else { max_speed };
                 let cfl = if max_speed > 0.0 {
                     number * s / max_speed
                 } else {
@@ -318,7 +325,7 @@ impl Simulation {
         }
         let t0 = Instant::now();
         self.sort_and_build_lists()?;
-        self.compute_walls();
+        self.compute_walls()?;
         self.compute_densities();
         let after = self.density_error().0;
         let before = report.density_error;
@@ -370,7 +377,7 @@ impl Simulation {
         report.timings.neighbours = (t_density - t_sort).as_secs_f64();
 
         if !measured {
-            self.compute_walls();
+            self.compute_walls()?;
             self.compute_densities();
         }
         let (err, max_err, densest) = self.density_error();
@@ -402,6 +409,7 @@ impl Simulation {
             densities: &self.fluid.densities,
             wall_volume: &self.wall_volume,
             wall_gradient: &self.wall_gradient,
+            wall_motion: &self.wall_motion,
             neighbours: &self.grid,
         });
         let stats = match stats {
@@ -414,7 +422,8 @@ impl Simulation {
         report.solver = stats;
         let (vmax, fastest, non_finite) = max_speed(&self.fluid.velocities);
         report.max_speed = vmax;
-        report.cfl = vmax * dt / spacing;
+        // A wall's surface moving through the fluid limits the step as a particle does.
+        report.cfl = vmax.max(self.boundary.wall_speed()) * dt / spacing;
         self.check_speed(dt, report.cfl, vmax, fastest, non_finite)?;
         let t_collide = Instant::now();
         report.timings.forces = (t_collide - t_forces).as_secs_f64();
@@ -516,15 +525,22 @@ impl Simulation {
         Ok(())
     }
 
-    fn compute_walls(&mut self) {
+    fn compute_walls(&mut self) -> Result<()> {
         let n = self.fluid.len();
         if self.boundary.is_empty() {
             self.wall_volume.clear();
             self.wall_gradient.clear();
-            return;
+            self.wall_motion.clear();
+            return Ok(());
         }
+        self.boundary.set_time(self.time).map_err(SphError::Boundary)?;
         self.wall_volume.resize(n, 0.0);
         self.wall_gradient.resize(n, Vector::zeros());
+        if self.boundary.wall_speed() > 0.0 {
+            self.compute_wall_motion();
+        } else {
+            self.wall_motion.clear();
+        }
         let h = self.config.fluid.support();
         let boundary = &*self.boundary;
         let wall = &self.wall;
@@ -555,6 +571,38 @@ impl Simulation {
                 });
                 *z = 1.0 - open;
                 *g = gs;
+            });
+        Ok(())
+    }
+
+    /// `∇Z · v_wall` per particle, combined over walls as `∇Z` is (see `compute_walls`).
+    fn compute_wall_motion(&mut self) {
+        let n = self.fluid.len();
+        self.wall_motion.resize(n, 0.0);
+        let h = self.config.fluid.support();
+        let boundary = &*self.boundary;
+        let wall = &self.wall;
+        let same_tables = self.same_tables;
+        let wall_pressure = &self.wall_pressure;
+        self.wall_motion
+            .par_iter_mut()
+            .zip(self.fluid.positions.par_iter())
+            .with_min_len(512)
+            .for_each(|(m, p)| {
+                let mut open = 1.0;
+                let mut flux = 0.0;
+                boundary.for_each_wall(p, h, &mut |w| {
+                    let z = wall.sample(w.distance).0.min(1.0);
+                    let slab = if same_tables {
+                        wall.sample(w.distance).1
+                    } else {
+                        wall_pressure.sample(w.distance).1
+                    };
+                    let gk = -w.normal * slab;
+                    flux = flux * (1.0 - z) + gk.dot(&w.velocity) * open;
+                    open *= 1.0 - z;
+                });
+                *m = flux;
             });
     }
 

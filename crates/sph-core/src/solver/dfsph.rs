@@ -160,6 +160,7 @@ struct Step<'a> {
     rho: &'a [Real],
     wall_volume: &'a [Real],
     wall_gradient: &'a [Vector],
+    wall_motion: &'a [Real],
     grid: &'a NeighbourGrid,
     /// `∇W_ij` per pair, in the grid's flat pair order: every sweep of both solves reads
     /// these instead of evaluating the kernel again.
@@ -180,7 +181,9 @@ impl Step<'_> {
         }
     }
 
-    /// `Σ_j m (v_i - v_j)·∇W_ij + rho0 v_i·∇Z_i`: the rate of compression, kg/(m³ s).
+    /// `Σ_j m (v_i - v_j)·∇W_ij + rho0 (v_i - v_wall)·∇Z_i`: the rate of compression,
+    /// kg/(m³ s). A wall moving into the fluid compresses it as the fluid moving into the
+    /// wall does.
     #[inline]
     fn compression_rate(&self, i: usize, v: &[Vector]) -> Real {
         let vi = v[i];
@@ -191,7 +194,13 @@ impl Step<'_> {
             s += (vi - v[j as usize]).component_mul(g);
         }
         // The wall's gradient points into the wall, so moving towards it compresses.
-        self.m * s.sum() + self.rho0 * vi.dot(&self.wall(i))
+        let wall = vi.dot(&self.wall(i));
+        let wall = if self.wall_motion.is_empty() {
+            wall
+        } else {
+            wall - self.wall_motion[i]
+        };
+        self.m * s.sum() + self.rho0 * wall
     }
 
     /// `Σ_j m (k_i + k_j) ∇W_ij + rho0 k_i ∇Z_i`.
@@ -274,6 +283,7 @@ impl Solver for Dfsph {
             rho: ctx.densities,
             wall_volume: ctx.wall_volume,
             wall_gradient: ctx.wall_gradient,
+            wall_motion: ctx.wall_motion,
             grid,
             grads: &grads,
             kernel,

@@ -43,6 +43,9 @@ pub struct SolverContext<'a> {
     /// The gradient `∇Z` per particle (1/m) with the solver's pressure kernel, pointing
     /// into the walls, or empty.
     pub wall_gradient: &'a [Vector],
+    /// Per particle, `∇Z · v_wall` (1/s): how fast the walls near it move into it,
+    /// combined as `wall_gradient` is; empty where every wall is still.
+    pub wall_motion: &'a [Real],
     /// Neighbour lists of the sorted positions.
     pub neighbours: &'a NeighbourGrid,
 }
