@@ -233,6 +233,22 @@ pub trait Trajectory: Send + Sync + std::fmt::Debug {
     fn step_motion(&self, t: Real, dt: Real) -> Result<StepMotion> {
         StepMotion::between(self.pose_at(t), self.pose_at(t + dt), self.pivot(), dt)
     }
+
+    /// The pivot's velocity (m/s) and the angular velocity (axis times rad/s), world
+    /// frame, at `t` seconds. The provided method differentiates the pose numerically
+    /// over a microsecond about `t`; a trajectory that knows its velocity returns it.
+    fn velocity_at(&self, t: Real) -> (Vector, Vector) {
+        let d = 1e-6;
+        match StepMotion::between(
+            self.pose_at(t - 0.5 * d),
+            self.pose_at(t + 0.5 * d),
+            self.pivot(),
+            d,
+        ) {
+            Ok(m) => (m.linear_velocity(), m.angular_velocity()),
+            Err(_) => (Vector::zeros(), Vector::zeros()),
+        }
+    }
 }
 
 /// A particle's straight world path, from `start` (world, metres) at `time` seconds into

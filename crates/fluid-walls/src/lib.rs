@@ -5,15 +5,18 @@
 //! the other. It opens no files and reads no configuration: a scene builds its [`Wall`]s
 //! and picks the mode.
 
+use std::sync::Arc;
+
 use collide_core::{
-    Body, CollisionMode, Particles, PassOptions, PassReport, StepContext, map_chunks, resolve_one,
-    validate_time_step,
+    Body, CollisionMode, Particles, PassOptions, PassReport, Pose, StepContext, Trajectory, map_chunks,
+    resolve_one, validate_time_step,
 };
 use sdf_grid::SdfGrid;
 use sdf_grid::math::{Point, Real, Vector};
 use sph_core::{Boundary, BoundaryError, BoundaryReport, WallSample};
 
-/// One wall: a grid and its contact parameters (see [`collide_core::Body`]).
+/// One wall: a grid and its contact parameters (see [`collide_core::Body`]), and its
+/// path when it moves.
 #[derive(Clone, Debug)]
 pub struct Wall {
     /// The distance field, metres.
@@ -24,6 +27,9 @@ pub struct Wall {
     pub restitution: Real,
     /// Coulomb friction coefficient.
     pub friction: Real,
+    /// Where the wall is over time (its grid stays in the wall's own frame); `None` for a
+    /// still wall whose grid's frame is the world's.
+    pub trajectory: Option<Arc<dyn Trajectory>>,
 }
 
 impl Wall {
@@ -34,10 +40,17 @@ impl Wall {
             thickness: 0.0,
             restitution: 1.0,
             friction: 0.0,
+            trajectory: None,
         }
     }
 
-    /// The collision body this wall stands for.
+    /// The wall moving along `trajectory`.
+    pub fn with_trajectory(mut self, trajectory: Arc<dyn Trajectory>) -> Self {
+        self.trajectory = Some(trajectory);
+        self
+    }
+
+    /// The collision body this wall stands for, without its motion.
     pub fn body(&self) -> Body<'_> {
         Body::new(&self.grid)
             .with_thickness(self.thickness)
@@ -60,6 +73,27 @@ pub struct SdfWalls {
     walls: Vec<Wall>,
     mode: Box<dyn CollisionMode>,
     options: PassOptions,
+    /// The time set, seconds, and each moving wall's state then (`None` for still walls).
+    time: Real,
+    now: Vec<Option<WallNow>>,
+    speed: Real,
+}
+
+/// A moving wall at the time set.
+#[derive(Clone, Copy, Debug)]
+struct WallNow {
+    pose: Pose,
+    pivot: Point,
+    linear: Vector,
+    angular: Vector,
+}
+
+impl WallNow {
+    /// `p` in the wall's frame.
+    #[inline]
+    fn to_body(&self, p: &Point) -> Point {
+        self.pose.to_body(p)
+    }
 }
 
 impl SdfWalls {
@@ -72,11 +106,70 @@ impl SdfWalls {
         for w in &walls {
             w.body().validate()?;
         }
-        Ok(Self {
+        let mut s = Self {
+            now: vec![None; walls.len()],
             walls,
             mode,
             options: PassOptions::default(),
-        })
+            time: 0.0,
+            speed: 0.0,
+        };
+        s.move_to(0.0)?;
+        Ok(s)
+    }
+
+    /// The time set, seconds.
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Each wall's pose at the time set (the identity for a still wall).
+    pub fn poses(&self) -> Vec<Pose> {
+        self.now
+            .iter()
+            .map(|n| n.map_or_else(Pose::identity, |n| n.pose))
+            .collect()
+    }
+
+    fn move_to(&mut self, time: Real) -> Result<(), collide_core::CollideError> {
+        if !time.is_finite() {
+            return Err(collide_core::CollideError::InvalidMotion(format!(
+                "time {time} s is not finite"
+            )));
+        }
+        self.time = time;
+        self.speed = 0.0;
+        for (w, now) in self.walls.iter().zip(&mut self.now) {
+            let Some(t) = &w.trajectory else { continue };
+            let pose = t.pose_at(time);
+            let (linear, angular) = t.velocity_at(time);
+            let finite = pose.is_finite() && linear.iter().chain(angular.iter()).all(|c| c.is_finite());
+            if !finite {
+                return Err(collide_core::CollideError::InvalidMotion(format!(
+                    "the pose or velocity at {time} s is not finite"
+                )));
+            }
+            let pivot = pose.to_world(&t.pivot());
+            // The fastest point of the grid's box: the grid reaches no farther.
+            let b = w.grid.spec().bounds();
+            let mut reach: Real = 0.0;
+            for i in 0..8 {
+                let c = Point::new(
+                    if i & 1 == 0 { b.min.x } else { b.max.x },
+                    if i & 2 == 0 { b.min.y } else { b.max.y },
+                    if i & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                reach = reach.max((c - t.pivot()).norm());
+            }
+            self.speed = self.speed.max(linear.norm() + angular.norm() * reach);
+            *now = Some(WallNow {
+                pose,
+                pivot,
+                linear,
+                angular,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -85,21 +178,45 @@ impl Boundary for SdfWalls {
         self.walls.is_empty()
     }
 
+    fn set_time(&mut self, time: Real) -> Result<(), BoundaryError> {
+        if time != self.time {
+            self.move_to(time)?;
+        }
+        Ok(())
+    }
+
+    fn wall_speed(&self) -> Real {
+        self.speed
+    }
+
     fn for_each_wall(&self, p: &Point, reach: Real, f: &mut dyn FnMut(WallSample)) {
-        for w in &self.walls {
+        for (w, now) in self.walls.iter().zip(&self.now) {
+            let q = match now {
+                Some(n) => n.to_body(p),
+                None => *p,
+            };
             // The cached block minimum rejects most particles without reading the grid.
-            if w.grid.lower_bound(p) > reach {
+            if w.grid.lower_bound(&q) > reach {
                 continue;
             }
-            let dg = w.grid.distance_and_gradient(p);
+            let dg = w.grid.distance_and_gradient(&q);
             if dg.distance >= reach {
                 continue;
             }
             let n = dg.gradient.norm();
             if n > 0.0 && n.is_finite() {
-                f(WallSample {
-                    distance: dg.distance,
-                    normal: dg.gradient / n,
+                let normal = dg.gradient / n;
+                f(match now {
+                    None => WallSample {
+                        distance: dg.distance,
+                        normal,
+                        velocity: Vector::zeros(),
+                    },
+                    Some(m) => WallSample {
+                        distance: dg.distance,
+                        normal: m.pose.rotation * normal,
+                        velocity: m.linear + m.angular.cross(&(p - m.pivot)),
+                    },
                 });
             }
         }
@@ -114,7 +231,10 @@ impl Boundary for SdfWalls {
         validate_time_step(dt)?;
         let mut ctxs = Vec::with_capacity(self.walls.len());
         for w in &self.walls {
-            let body = w.body();
+            let mut body = w.body();
+            if let Some(t) = &w.trajectory {
+                body = body.with_motion(t.step_motion(self.time, dt)?);
+            }
             body.validate()?;
             self.mode.check(&body, dt)?;
             ctxs.push(StepContext::new(&body, dt));
@@ -149,21 +269,34 @@ impl Boundary for SdfWalls {
         let mut moved = 0;
         for p in positions.iter_mut() {
             let mut was_inside = false;
-            for w in &self.walls {
+            for (w, now) in self.walls.iter().zip(&self.now) {
+                // Moved in the wall's own frame, where its grid is.
+                let mut q = match now {
+                    Some(n) => n.to_body(p),
+                    None => *p,
+                };
                 // Newton steps to just past phi = thickness, clear of the passes' contact
                 // margin, along the smoothed gradient; a few suffice for a distance field.
                 let target = w.thickness + 1e-6 * w.grid.spec().cell_size();
+                let mut inside = false;
                 for _ in 0..16 {
-                    let dg = w.grid.distance_and_central_gradient(p);
+                    let dg = w.grid.distance_and_central_gradient(&q);
                     if dg.distance >= target {
                         break;
                     }
-                    was_inside = true;
+                    inside = true;
                     let g2 = dg.gradient.norm_squared();
                     if g2.is_nan() || g2 <= 1e-12 {
                         break;
                     }
-                    *p += dg.gradient * ((target - dg.distance) / g2 * 1.0001);
+                    q += dg.gradient * ((target - dg.distance) / g2 * 1.0001);
+                }
+                if inside {
+                    *p = match now {
+                        Some(n) => n.pose.to_world(&q),
+                        None => q,
+                    };
+                    was_inside = true;
                 }
             }
             moved += usize::from(was_inside);

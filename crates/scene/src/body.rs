@@ -550,6 +550,7 @@ impl LoadedBody {
             thickness: self.desc.thickness.0,
             restitution: self.desc.restitution.0,
             friction: self.desc.friction.0,
+            trajectory: None,
         }
     }
 }
