@@ -418,6 +418,48 @@ mod tests {
         assert!(seen.is_empty());
     }
 
+    /// A wall sliding at a constant velocity, for the tests.
+    #[derive(Debug)]
+    struct Sliding(Vector);
+
+    impl Trajectory for Sliding {
+        fn pose_at(&self, t: Real) -> Pose {
+            Pose::new(Default::default(), self.0 * t)
+        }
+        fn pivot(&self) -> Point {
+            Point::origin()
+        }
+    }
+
+    #[test]
+    fn a_rising_floor_lifts_the_fluid_in_its_own_frame() {
+        let mut walls = SdfWalls::new(
+            vec![Wall::new(floor()).with_trajectory(Arc::new(Sliding(Vector::new(0.0, 2.0, 0.0))))],
+            Box::new(Predictive::variant(Variant::Exact)),
+        )
+        .unwrap();
+        assert!((walls.wall_speed() - 2.0).abs() < 1e-6, "{}", walls.wall_speed());
+        walls.set_time(0.1).unwrap();
+        // The floor is now at y = 0.2: a particle at 0.1 is inside and projected above it.
+        let mut p = vec![Point::new(0.0, 0.1, 0.0)];
+        assert_eq!(walls.project_out(&mut p).unwrap(), 1);
+        assert!(p[0].y >= 0.2 && p[0].y < 0.2 + 1e-4, "{}", p[0]);
+        let mut seen = Vec::new();
+        walls.for_each_wall(&Point::new(0.0, 0.23, 0.0), 0.08, &mut |s| seen.push(s));
+        assert_eq!(seen.len(), 1);
+        assert!((seen[0].distance - 0.03).abs() < 1e-9, "{:?}", seen[0]);
+        assert!((seen[0].velocity - Vector::new(0.0, 2.0, 0.0)).norm() < 1e-6);
+        // A particle resting 1 cm above it is met after 5 ms and thrown up (elastic).
+        let mut p = vec![Point::new(0.0, 0.21, 0.0)];
+        let mut v = vec![Vector::zeros()];
+        let r = walls.advance(&mut p, &mut v, 0.02).unwrap();
+        assert_eq!(r.hits, 1);
+        assert!((v[0] - Vector::new(0.0, 4.0, 0.0)).norm() < 1e-6, "{}", v[0]);
+        assert!((p[0].y - (0.21 + 4.0 * 0.015)).abs() < 1e-6, "{}", p[0]);
+        assert_eq!(walls.time(), 0.1);
+        assert!((walls.poses()[0].translation.y - 0.2).abs() < 1e-12);
+    }
+
     #[test]
     fn two_walls_both_hold() {
         // A floor and a ceiling; particles thrown at either stay between them.
