@@ -15,6 +15,11 @@
 //! seen at all and passes through; one that lands within the thickness past the middle
 //! of the shell is pushed out on the far side. Neither is corrected here.
 //!
+//! Against a moving body (see `collide_core::StepMotion`) the particle moves freely in
+//! the world and is pushed out of the body at its end-of-step pose, in the body's frame;
+//! the response acts on its velocity relative to the body's surface there. That is eq. (3)
+//! applied to the relative motion, kept as blind to the path as for a still body.
+//!
 //! The velocity response is chosen by [`Response`]. The default,
 //! [`Response::Reflect`], applies the body's restitution and Coulomb friction
 //! ([`contact_response`]) to a velocity approaching the surface; [`Response::RemoveNormal`]

@@ -54,6 +54,25 @@
 //! Both variants cull particles that cannot reach the body in this step from one distance
 //! sample, before any of this runs; culling never changes a result.
 //!
+//! # Moving bodies
+//!
+//! Against a body with a [`StepMotion`] the particle is resolved
+//! in the body's frame. A body that only translates sees a straight relative path, which
+//! both variants resolve exactly as above, with the response on the velocity relative to
+//! the surface. Against a turning body the relative path is a curve: the exact variant
+//! splits it into the chords that [`RelativePath::pieces`]
+//! proves within [`PredictiveOptions::curve_tolerance`] of it (default `1e-3 h`, far below
+//! any shell's thickness, which is at least `0.87 h`) and walks each with the exact time of
+//! impact; a contact's normal is rotated to the world, the velocity relative to the surface
+//! point, `v - (v_b + w x (x - c))`, is reflected with restitution and friction, the
+//! surface velocity is added back, and the rest of the step is walked again from the
+//! contact. Chord ends lie on the true path, so a free particle ends exactly where it
+//! would, and no point the walk accepts lies across a shell; the contact itself is within
+//! the tolerance of the true one. On a turning solid the contact is the trilinear one (no
+//! polish), whose offset from a curved surface is at most `h^2 / (4 r)`. The paper
+//! variant resolves the single chord from the particle's start to its end relative to the
+//! body (its method on the linearised relative motion).
+//!
 //! ```
 //! use collide_core::{Body, CollisionMode, Particles};
 //! use collide_predictive::{Predictive, Variant};
