@@ -53,13 +53,13 @@ impl Pose {
 
     /// The world position of the body point `x`, metres.
     #[inline]
-    pub fn to_world(&self, x: &Point) -> Point {
+    pub fn to_world(self, x: &Point) -> Point {
         self.rotation * x + self.translation
     }
 
     /// The body point at world position `x`, metres.
     #[inline]
-    pub fn to_body(&self, x: &Point) -> Point {
+    pub fn to_body(self, x: &Point) -> Point {
         self.rotation.inverse_transform_point(&(x - self.translation))
     }
 

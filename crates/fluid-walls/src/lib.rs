@@ -91,7 +91,7 @@ struct WallNow {
 impl WallNow {
     /// `p` in the wall's frame.
     #[inline]
-    fn to_body(&self, p: &Point) -> Point {
+    fn to_body(self, p: &Point) -> Point {
         self.pose.to_body(p)
     }
 }
