@@ -298,6 +298,7 @@ impl LoadedBody {
             name,
             geometry: &self.geometry,
             grid: &self.grid,
+            trajectory: None,
         }
     }
 }

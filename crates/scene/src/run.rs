@@ -420,6 +420,7 @@ impl Runner<'_> {
         let mut clock = Instant::now();
         // The same slack as `Simulation::run_until`, so the last step is not one too many.
         while !sph_core::time_reached(self.sim.time(), duration) {
+            let start_time = self.sim.time();
             let r = self.sim.step()?;
             let t = &mut self.state.totals;
             t.particle_steps += r.particles as u64;
@@ -443,7 +444,8 @@ impl Runner<'_> {
             t.timings.add(&r.timings);
             if let Some(start) = self.sim.motion_start() {
                 let f = self.sim.fluid();
-                self.counter.record(&f.ids, start, &f.positions)?;
+                self.counter
+                    .record(&f.ids, start, &f.positions, start_time, r.dt)?;
             }
             let due = self.state.frame_times.len() as Real / rate;
             let last = sph_core::time_reached(self.sim.time(), duration);

@@ -123,6 +123,7 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
     let clock = Instant::now();
     // The same end test as `Simulation::run_until`, so the last step is not one too many.
     while !sph_core::time_reached(sim.time(), duration) {
+        let start_time = sim.time();
         let r = match sim.step() {
             Ok(r) => r,
             Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => {
@@ -135,7 +136,7 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
         max_cfl = max_cfl.max(r.cfl);
         if let Some(start) = sim.motion_start() {
             let f = sim.fluid();
-            counter.record(&f.ids, start, &f.positions)?;
+            counter.record(&f.ids, start, &f.positions, start_time, r.dt)?;
         }
         if let Some(p) = probe {
             let due = (samples.len() + 1) as Real * p.every;

@@ -6,7 +6,9 @@
 //!
 //! A particle is judged on the straight segment from its position after the previous step
 //! to its position after this one (metres, world frame): the chord of the step, whatever
-//! path the collision mode took in between.
+//! path the collision mode took in between. A body that does not move has its geometry in
+//! the world and judges that segment; a moving body judges the particle's path relative to
+//! it (next section), by the same rules:
 //!
 //! - **Shell** ([`Side::Shell`], a zero-thickness surface with fluid on both sides): the
 //!   particle leaks when the segment *meets the surface*: it passes through from one side
@@ -27,6 +29,31 @@
 //!      does. An end of the segment inside the solid stands in with the normal of the
 //!      surface nearest to it (`∇φ`), so a segment that ends past the middle of a plate
 //!      has passed. Clipping a convex corner (perpendicular normals) is no passage.
+//!
+//! # In a moving body's frame
+//!
+//! A moving body ([`LeakBody::trajectory`]) keeps its geometry in its own frame, and over
+//! the step from `time` to `time + dt` seconds it moves by the screw motion its trajectory
+//! gives ([`Trajectory::step_motion`]; see [`collide_core::motion`]). The particle moves
+//! along its segment at the constant velocity `(current - previous) / dt`, and the path it
+//! traces in the body's frame over the step ([`RelativePath`]) is judged against the
+//! body's geometry there:
+//!
+//! - a body that only **translates** sees a straight path, from the particle's previous
+//!   position in the body's pose at the step's start to its current position in the pose
+//!   at the step's end: that one segment is judged as above. A particle at rest that a
+//!   plate sweeps past has crossed it; one the plate pushed ahead of it has not.
+//! - a **rotating** body sees a curve. It is cut into [`RelativePath::pieces`] equal
+//!   chords, proven to stay within `1e-3 h` of the curve (`CHORD_TOLERANCE_CELLS`), and the
+//!   particle leaks when one of the chords does as above: a shell met by a chord, a solid
+//!   entered deeper than `tol` on a chord, or a solid passed through within a chord. The
+//!   chords' error is far below the solid tolerance (`0.25 h` by default) and the contact
+//!   thickness at which the collision keeps particles off a shell (`1.2 h` in the shipped
+//!   scenes): only a path that comes within `1e-3 h` of a shell's edge, or of the level
+//!   `-tol` inside a solid, can be judged otherwise than its curve would be. A passage
+//!   through a plate that spans several chords is still seen, since a chord end inside the
+//!   solid stands in with the normal of the surface nearest to it: the chord on which the
+//!   path crosses the plate's middle has passed.
 //!
 //! Each particle counts at most once per body over the whole run; the counter remembers
 //! the ids, which [`LeakCounter::leaked_ids`] and [`LeakCounter::restore`] carry over a
@@ -86,18 +113,31 @@
 //! band it comes from the sweep.) A mesh body intersects the segment's bounding box with
 //! the bins (no triangle near: no crossing; a solid then leaks only if the grid puts the
 //! particle inside, and there it is farther than `tol + 2 h` from the surface). Particles
-//! that already leaked through a body are skipped for it. Particles are checked in
+//! that already leaked through a body are skipped for it. A moving body first maps the
+//! segment into its frame (one rotation of each end); a rotating one then culls the curve
+//! before cutting it into chords: it lies within [`RelativePath::length_bound`] of its
+//! start, so a start that far outside the bounds, or (an analytic body) whose exact,
+//! 1-Lipschitz distance exceeds that length, cannot leak. Particles are checked in
 //! parallel, and the result is independent of the thread count: each particle's verdict
-//! depends on its segment alone.
+//! depends on its segment and the step's motion alone.
+//!
+//! [`RelativePath`]: collide_core::RelativePath
+//! [`RelativePath::pieces`]: collide_core::RelativePath::pieces
+//! [`RelativePath::length_bound`]: collide_core::RelativePath::length_bound
 
 // One file per kind of test, as the list above: `closed` (plane, sphere, box faces, solid
-// box), `march` (shapes with an exact distance), `mesh` (triangles).
+// box), `march` (shapes with an exact distance), `mesh` (triangles); `moving` judges a
+// step in a moving body's frame with them.
 mod closed;
 mod march;
 mod mesh;
+mod moving;
 #[cfg(test)]
 mod tests;
 
+use std::sync::Arc;
+
+use collide_core::Trajectory;
 use rayon::prelude::*;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, Geometry, SdfGrid, Shape, Side, Surface};
@@ -129,16 +169,40 @@ impl Default for LeakOptions {
 }
 
 /// One body as the leak counter takes it: its geometry, and its grid for the cell size `h`
-/// (and for a mesh solid's depth, see the module doc).
-#[derive(Clone, Copy, Debug)]
+/// (and for a mesh solid's depth, see the module doc), both in the body's own frame, and
+/// where that frame is over time.
+#[derive(Clone, Debug)]
 pub struct LeakBody<'a> {
     /// A label for [`LeakCounter::leaked`].
     pub name: &'a str,
-    /// The body's true geometry (world frame, metres).
+    /// The body's true geometry (metres, body frame: the world's for a body without a
+    /// trajectory).
     pub geometry: &'a Geometry,
-    /// The body's distance field, generated from `geometry`; signed unless the geometry
-    /// is a shell.
+    /// The body's distance field, generated from `geometry` (same frame); signed unless
+    /// the geometry is a shell.
     pub grid: &'a SdfGrid,
+    /// The map from the body's frame to the world over time (seconds of scene time);
+    /// `None` for a body that does not move, whose frame is the world's.
+    pub trajectory: Option<Arc<dyn Trajectory>>,
+}
+
+impl<'a> LeakBody<'a> {
+    /// A body that does not move: `geometry` and `grid` are in the world frame.
+    pub fn new(name: &'a str, geometry: &'a Geometry, grid: &'a SdfGrid) -> Self {
+        Self {
+            name,
+            geometry,
+            grid,
+            trajectory: None,
+        }
+    }
+
+    /// The body moving along `trajectory`, which maps its frame (that of the geometry and
+    /// the grid) to the world.
+    pub fn with_trajectory(mut self, trajectory: Arc<dyn Trajectory>) -> Self {
+        self.trajectory = Some(trajectory);
+        self
+    }
 }
 
 /// Counts the particles that leak through each body over a run (see the module doc for
@@ -149,11 +213,12 @@ pub struct LeakCounter {
     bodies: Vec<BodyLeaks>,
 }
 
-/// One body: its geometry and the ids that leaked through it.
+/// One body: its geometry, its motion and the ids that leaked through it.
 #[derive(Clone, Debug)]
 struct BodyLeaks {
     name: String,
     check: Check,
+    trajectory: Option<Arc<dyn Trajectory>>,
     leaked: IdSet,
 }
 
@@ -257,6 +322,7 @@ impl LeakCounter {
                 Ok(BodyLeaks {
                     name: body.name.to_string(),
                     check: Check::new(body, &options)?,
+                    trajectory: body.trajectory.clone(),
                     leaked: IdSet::default(),
                 })
             })
@@ -264,41 +330,83 @@ impl LeakCounter {
         Ok(Self { bodies })
     }
 
-    /// Checks one step: particle `ids[i]` moved from `previous[i]` to `current[i]`
-    /// (metres, world frame). Pass only the particles that existed in both steps (one just
-    /// emitted has no previous position). Returns how many particles newly leaked this step,
-    /// summed over bodies; a particle that already leaked through a body is not counted for
-    /// it again. Particles with a non-finite coordinate are skipped (the solver's blow-up
-    /// check reports them).
+    /// Checks one step, from `time` to `time + dt` seconds of scene time: particle `ids[i]`
+    /// moved from `previous[i]` to `current[i]` (metres, world frame), in a straight line
+    /// at a constant velocity. A body with a trajectory judges the step in its own frame
+    /// (see the module doc); for a body without one, `time` and `dt` change nothing. Pass
+    /// only the particles that existed in both steps (one just emitted has no previous
+    /// position). Returns how many particles newly leaked this step, summed over bodies; a
+    /// particle that already leaked through a body is not counted for it again. Particles
+    /// with a non-finite coordinate are skipped (the solver's blow-up check reports them).
     ///
     /// The id sets grow to the largest id seen: ids are meant to be dense.
     ///
     /// # Errors
-    /// [`SceneError::Invalid`] when the three slices differ in length (nothing is
-    /// recorded then).
-    pub fn record(&mut self, ids: &[u32], previous: &[Point], current: &[Point]) -> Result<usize> {
+    /// [`SceneError::Invalid`] when the three slices differ in length, `time` is not finite,
+    /// `dt` is not positive and finite, or a body's trajectory gives no motion for the step
+    /// (the error names the body); nothing is recorded then.
+    pub fn record(
+        &mut self,
+        ids: &[u32],
+        previous: &[Point],
+        current: &[Point],
+        time: Real,
+        dt: Real,
+    ) -> Result<usize> {
+        const INPUT: &str = "leak counter: record";
         if previous.len() != ids.len() || current.len() != ids.len() {
-            return Err(SceneError::Invalid {
-                input: "leak counter: record".into(),
-                line: None,
-                field: None,
-                message: format!(
+            return Err(SceneError::invalid(
+                INPUT,
+                format!(
                     "{} ids, {} previous and {} current positions",
                     ids.len(),
                     previous.len(),
                     current.len()
                 ),
-            });
+            ));
         }
+        if !time.is_finite() {
+            return Err(SceneError::invalid_field(
+                INPUT,
+                "time",
+                format!("expected a finite time in s, got {time}"),
+            ));
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SceneError::invalid_field(
+                INPUT,
+                "dt",
+                format!("expected a finite step > 0 s, got {dt}"),
+            ));
+        }
+        // Every motion before any body records, so that an error records nothing.
+        let motions = self
+            .bodies
+            .iter()
+            .map(|b| {
+                b.trajectory
+                    .as_ref()
+                    .map(|t| t.step_motion(time, dt))
+                    .transpose()
+                    .map_err(|e| {
+                        SceneError::invalid(format!("leak counter: body `{}`", b.name), e.to_string())
+                    })
+            })
+            .collect::<Result<Vec<_>>>()?;
         let mut new = 0;
-        for body in &mut self.bodies {
+        for (body, motion) in self.bodies.iter_mut().zip(&motions) {
             let (check, leaked) = (&body.check, &body.leaked);
             let found: Vec<u32> = (0..ids.len())
                 .into_par_iter()
                 .with_min_len(PARTICLES_PER_TASK)
                 .filter_map(|i| {
                     let id = ids[i];
-                    (!leaked.contains(id) && check.leaks(&previous[i], &current[i])).then_some(id)
+                    let (p0, p1) = (&previous[i], &current[i]);
+                    let leaks = || match motion {
+                        None => check.leaks(p0, p1),
+                        Some(m) => check.leaks_moving(m, p0, p1, dt),
+                    };
+                    (!leaked.contains(id) && leaks()).then_some(id)
                 })
                 .collect();
             for id in found {

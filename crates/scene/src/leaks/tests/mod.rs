@@ -1,5 +1,7 @@
 //! The leak counter against each kind of body, and its tests against brute force and
-//! against each other.
+//! against each other; `moving` has those of moving bodies.
+
+mod moving;
 
 use super::*;
 use crate::body::{BodyDesc, LoadedBody, build_body, parse_body};
@@ -9,6 +11,9 @@ use rstest::rstest;
 use sdf_grid::generate::sample_shape;
 use sdf_grid::{GridSpec, TriMesh};
 use std::path::Path;
+
+/// A step length for bodies that do not move, whose verdicts it does not change, seconds.
+const DT: Real = 1e-3;
 
 fn p(x: Real, y: Real, z: Real) -> Point {
     Point::new(x, y, z)
@@ -34,7 +39,7 @@ fn step(c: &mut LeakCounter, segments: &[(Point, Point)]) -> usize {
     let ids: Vec<u32> = (0..segments.len() as u32).collect();
     let previous: Vec<Point> = segments.iter().map(|s| s.0).collect();
     let current: Vec<Point> = segments.iter().map(|s| s.1).collect();
-    c.record(&ids, &previous, &current).unwrap()
+    c.record(&ids, &previous, &current, 0.0, DT).unwrap()
 }
 
 /// A fresh directory under the system's temporary directory.
@@ -127,7 +132,7 @@ fn a_flat_box_builds_as_a_shell_only() {
     assert_eq!(built.grid.kind(), FieldKind::Unsigned);
     let mut counter = LeakCounter::new(&[built.leak_body("m")], LeakOptions::default()).unwrap();
     let n = counter
-        .record(&[0], &[p(0.0, 0.05, 0.0)], &[p(0.0, -0.05, 0.0)])
+        .record(&[0], &[p(0.0, 0.05, 0.0)], &[p(0.0, -0.05, 0.0)], 0.0, DT)
         .unwrap();
     assert_eq!(n, 1);
     let solid = BodyDesc { shell: false, ..desc };
@@ -474,16 +479,8 @@ fn shapes_beyond_the_descriptions_are_marched(#[case] shape: Shape) {
     let shell = Geometry::new(Surface::Shape(shape.clone()), Side::Shell).unwrap();
     let solid = Geometry::new(Surface::Shape(shape.clone()), Side::Solid).unwrap();
     let bodies = [
-        LeakBody {
-            name: "shell",
-            geometry: &shell,
-            grid: &unsigned,
-        },
-        LeakBody {
-            name: "solid",
-            geometry: &solid,
-            grid: &signed,
-        },
+        LeakBody::new("shell", &shell, &unsigned),
+        LeakBody::new("solid", &solid, &signed),
     ];
     let mut c = LeakCounter::new(&bodies, LeakOptions::default()).unwrap();
     let segments = random_segments(43);
@@ -668,14 +665,17 @@ fn restore_continues_counting() {
     let mut c = counter(&[membrane(), body(PLATE)]);
     let through = (p(0.0, 0.05, 0.0), p(0.0, -0.05, 0.0));
     let ids = [3, 9];
-    assert_eq!(c.record(&ids, &[through.0; 2], &[through.1; 2]).unwrap(), 4);
+    assert_eq!(
+        c.record(&ids, &[through.0; 2], &[through.1; 2], 0.0, DT).unwrap(),
+        4
+    );
     let saved = c.leaked_ids();
     assert_eq!(saved, vec![vec![3, 9], vec![3, 9]]);
     let mut resumed = counter(&[membrane(), body(PLATE)]);
     resumed.restore(saved).unwrap();
     assert_eq!(
         resumed
-            .record(&[3, 9, 4], &[through.0; 3], &[through.1; 3])
+            .record(&[3, 9, 4], &[through.0; 3], &[through.1; 3], 0.0, DT)
             .unwrap(),
         2
     );
@@ -691,9 +691,25 @@ fn bad_input_is_refused_without_panics() {
     let (plate, sheet) = (body(PLATE), membrane());
     let mut c = LeakCounter::new(&[plate.leak_body("plate")], LeakOptions::default()).unwrap();
     let a = p(0.0, 0.05, 0.0);
-    assert!(c.record(&[0, 1], &[a], &[a]).is_err());
+    assert!(c.record(&[0, 1], &[a], &[a], 0.0, DT).is_err());
     let nan = p(Real::NAN, 0.0, 0.0);
-    assert_eq!(c.record(&[0, 1], &[nan, a], &[a, nan]).unwrap(), 0);
+    assert_eq!(c.record(&[0, 1], &[nan, a], &[a, nan], 0.0, DT).unwrap(), 0);
+    // A time that is not finite, a step that is not positive and finite.
+    let through = (p(0.0, 0.05, 0.0), p(0.0, -0.05, 0.0));
+    for (time, dt) in [
+        (Real::NAN, DT),
+        (Real::INFINITY, DT),
+        (0.0, 0.0),
+        (0.0, -DT),
+        (0.0, Real::NAN),
+    ] {
+        let e = c
+            .record(&[0], &[through.0], &[through.1], time, dt)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(if time.is_finite() { "dt" } else { "time" }), "{e}");
+    }
+    assert_eq!(c.total(), 0);
     let bad = LeakOptions {
         solid_tolerance_cells: -1.0,
     };
@@ -753,7 +769,7 @@ fn counts_do_not_depend_on_the_thread_count() {
             .unwrap();
         pool.install(|| {
             let mut c = counter(&bodies);
-            let new = c.record(&ids, &previous, &current).unwrap();
+            let new = c.record(&ids, &previous, &current, 0.0, DT).unwrap();
             (new, c.leaked_ids())
         })
     };
