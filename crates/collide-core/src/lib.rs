@@ -22,6 +22,11 @@
 //! instead (the exact predictive mode walks it as chords within a stated tolerance). A
 //! still body takes none of these paths: its results are those of a body without motion.
 //!
+//! Where a body is over a whole run is a [`Trajectory`]: [`Constant`] (a constant screw
+//! motion), [`Oscillation`] (a sinusoidal shake or swing) or [`Keyframes`] (a smooth path
+//! through poses at given times), each giving its pose at any time and its
+//! [`StepMotion`] over any step.
+//!
 //! # Design
 //!
 //! The [`CollisionMode`] trait lives here alone, and each mode lives in its own crate
@@ -62,6 +67,7 @@ pub mod error;
 pub mod motion;
 pub mod pass;
 pub mod response;
+pub mod trajectory;
 
 pub use body::{Body, BodyKind, SHELL_BLUR_FACTOR, validate_time_step};
 pub use error::{CollideError, Result};
@@ -72,6 +78,7 @@ pub use pass::{
 };
 pub use response::{contact_response, unit_or_none};
 pub use sdf_grid::math;
+pub use trajectory::{Constant, Keyframe, Keyframes, Oscillation, Sinusoid};
 
 #[cfg(test)]
 mod tests {
