@@ -402,7 +402,7 @@ fn fluid_resting_on_a_membrane_has_rest_density_and_stays_above_it() {
         block_origin: Point::new(0.0, 0.2, 0.0),
         ..small_dam(wcsph(), 5e-4)
     };
-    let mut sim = scene.build_with(vec![body.wall()]).unwrap();
+    let mut sim = scene.build_with(vec![body.wall().unwrap()]).unwrap();
     sim.run_until(0.5, |_, _| Ok(())).unwrap();
     let f = sim.fluid();
     assert!(

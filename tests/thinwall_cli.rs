@@ -103,6 +103,55 @@ fn collide_holds_a_membrane_from_both_sides() -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The membrane with `motion` on line 4.
+fn moving_membrane(motion: &str) -> String {
+    MEMBRANE.replace(
+        "\"shell\": true,\n",
+        &format!("\"shell\": true,\n  \"motion\": {motion},\n"),
+    )
+}
+
+#[test]
+fn collide_moves_a_body_by_its_motion_over_the_step() -> anyhow::Result<()> {
+    let d = scratch("moving");
+    let (body, input, out) = (d.join("body.json"), d.join("in.csv"), d.join("out.csv"));
+    // The membrane at y = 4 rises at 10 m/s: 1 m over the step of 0.1 s.
+    std::fs::write(
+        &body,
+        moving_membrane(r#"{"constant": {"linear_velocity": [0, 10, 0]}}"#),
+    )?;
+    // At rest: just above it (swept), just below it (left behind) and above its reach.
+    std::fs::write(
+        &input,
+        "x,y,z,vx,vy,vz\n-3,4.1,0,0,0,0\n-3,3.9,0,0,0,0\n-4,5.5,0,0,0,0\n",
+    )?;
+    collide(&body, "0.1", &input, &out).map_err(anyhow::Error::msg)?;
+    let r = rows(&std::fs::read_to_string(&out)?);
+    // Met 0.02 m (the thickness) above the membrane after 0.008 s, reflected elastically in
+    // its frame (10 m/s up relative to it, 20 m/s in the world) and carried 0.92 m above
+    // it by the end, where the membrane is at y = 5: world frame.
+    assert!(
+        (r[0][1] - 5.94).abs() < 1e-9 && (r[0][4] - 20.0).abs() < 1e-9,
+        "{r:?}"
+    );
+    assert_eq!(r[0][6], 1.0);
+    assert_eq!(r[1][..7], [-3.0, 3.9, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(r[2][..7], [-4.0, 5.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    // A motion that describes none is refused at its line and field.
+    std::fs::write(
+        &body,
+        moving_membrane(
+            r#"{"oscillation": {"translation": {"amplitude": 1, "frequency": 0, "axis": [0, 1, 0]}}}"#,
+        ),
+    )?;
+    let e = collide(&body, "0.1", &input, &out).unwrap_err();
+    assert!(
+        e.contains("body.json:4:") && e.contains("motion.oscillation.translation.frequency"),
+        "{e}"
+    );
+    Ok(())
+}
+
 #[test]
 fn collide_reads_a_mesh_relative_to_the_body_file() -> anyhow::Result<()> {
     let d = scratch("mesh");

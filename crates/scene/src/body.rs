@@ -1,16 +1,18 @@
 //! The body description shared by `thinwall collide` and the scene files: a shape or a
-//! mesh file, solid or shell, and the collision parameters, read from JSON with every
-//! fault reported at its line and column.
+//! mesh file, solid or shell, the collision parameters and an optional motion (see
+//! [`crate::motion`]), read from JSON with every fault reported at its line and column.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use collide_core::Trajectory;
 use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, Geometry, GridSpec, SdfError, SdfGrid, Shape, Side, Surface};
 
 use crate::error::{Result, SceneError};
 use crate::leaks::LeakBody;
+use crate::motion::{MotionDesc, MotionFault};
 
 /// A finite number of metres, zero or more.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -259,6 +261,20 @@ pub struct BodyDesc {
     /// Band-limited generation: distances beyond this are clamped (metres).
     #[serde(default)]
     pub max_distance: Option<Positive>,
+    /// How the body moves (see [`crate::motion`]); still if absent. The shape and the
+    /// grid are in the body's own frame, which the motion carries through the world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<MotionDesc>,
+}
+
+/// The field path of a fault inside a motion, below the body's `motion` key.
+pub(crate) fn motion_field((field, message): MotionFault) -> (String, String) {
+    let path = if field.is_empty() {
+        "motion".to_string()
+    } else {
+        format!("motion.{field}")
+    };
+    (path, message)
 }
 
 impl NonNegative {
@@ -308,12 +324,19 @@ fn default_margin(desc: &BodyDesc) -> Real {
     desc.thickness.0 + 8.0 * desc.cell_size.0
 }
 
-/// Parses a body description; `source` names it in errors.
+/// Parses a body description; `source` names it in errors. A motion is checked here, its
+/// faults placed at their line like the parser's.
 pub fn parse_body(text: &str, source: &Path) -> Result<BodyDesc> {
     let desc: BodyDesc = parse_json(text, source)?;
     desc.shape
         .check()
         .map_err(|(field, message)| SceneError::invalid_field(source.display(), field, message))?;
+    if let Some(motion) = &desc.motion {
+        motion.trajectory().map_err(|f| {
+            let (field, message) = motion_field(f);
+            crate::locate::located(text, source, &field, message)
+        })?;
+    }
     Ok(desc)
 }
 
@@ -388,7 +411,8 @@ pub fn load_body(path: &Path) -> Result<LoadedBody> {
 /// resolves mesh paths and `source` names the description in errors.
 ///
 /// # Errors
-/// [`SceneError::Invalid`] naming the field for a description that lacks a field its
+/// [`SceneError::Invalid`] naming the field for a motion that describes none (see
+/// [`MotionDesc::trajectory`]), for a description that lacks a field its
 /// kind needs or makes no body (see [`Geometry::new`]; an inverted shell, an unbounded
 /// shape without a domain, a domain under a cell wide); [`SceneError::Io`] and the
 /// errors of [`crate::io::load_mesh`] for a mesh file that cannot be read;
@@ -396,6 +420,12 @@ pub fn load_body(path: &Path) -> Result<LoadedBody> {
 /// cannot be built.
 pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBody> {
     let invalid = |field: &str, message: String| SceneError::invalid_field(source.display(), field, message);
+    if let Some(motion) = &desc.motion {
+        motion.trajectory().map_err(|f| {
+            let (field, message) = motion_field(f);
+            invalid(&field, message)
+        })?;
+    }
     let (geometry, mesh_file) = geometry(&desc, base, &invalid)?;
     let h = desc.cell_size.0;
     let margin = default_margin(&desc);
@@ -543,15 +573,41 @@ fn geometry(
 }
 
 impl LoadedBody {
-    /// The fluid wall this body stands for: its grid and contact parameters.
-    pub fn wall(&self) -> fluid_walls::Wall {
-        fluid_walls::Wall {
+    /// The body's path through the world, built from its description's motion (a pure
+    /// function of time, so building it again gives the same path); `None` for a still
+    /// body.
+    ///
+    /// # Errors
+    /// [`SceneError::Invalid`] naming the field, when `desc` was changed since the body
+    /// was built to a motion that describes none.
+    pub fn trajectory(&self) -> Result<Option<Arc<dyn Trajectory>>> {
+        let Some(motion) = &self.desc.motion else {
+            return Ok(None);
+        };
+        let trajectory = motion.trajectory().map_err(|f| {
+            let (field, message) = motion_field(f);
+            SceneError::invalid_field(self.desc.name.as_deref().unwrap_or("body"), field, message)
+        })?;
+        Ok(Some(trajectory))
+    }
+
+    /// Whether the body moves.
+    pub fn is_moving(&self) -> bool {
+        self.desc.motion.is_some()
+    }
+
+    /// The fluid wall this body stands for: its grid, contact parameters and path.
+    ///
+    /// # Errors
+    /// As [`LoadedBody::trajectory`].
+    pub fn wall(&self) -> Result<fluid_walls::Wall> {
+        Ok(fluid_walls::Wall {
             grid: self.grid.clone(),
             thickness: self.desc.thickness.0,
             restitution: self.desc.restitution.0,
             friction: self.desc.friction.0,
-            trajectory: None,
-        }
+            trajectory: self.trajectory()?,
+        })
     }
 }
 

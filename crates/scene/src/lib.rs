@@ -29,6 +29,7 @@ pub mod io;
 pub mod leaks;
 pub mod locate;
 pub mod mode;
+pub mod motion;
 pub mod probe;
 pub mod run;
 pub mod solver;

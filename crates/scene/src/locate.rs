@@ -1,6 +1,23 @@
 //! Finds where a value sits in a JSON text, so that a fault found after parsing (a body
 //! outside the domain, a nozzle inside a solid) is reported at its line like a parse error.
 
+use std::path::Path;
+
+use crate::error::SceneError;
+
+/// A fault at the field `path` of the JSON `text` read from `source`, at the line where
+/// that field's value starts (or where the deepest part of the path that exists does).
+pub fn located(text: &str, source: &Path, path: &str, message: String) -> SceneError {
+    let (line, column) = locate(text, path).unwrap_or((1, 1));
+    SceneError::Json {
+        path: source.to_path_buf(),
+        line,
+        column,
+        field: Some(path.to_string()),
+        message,
+    }
+}
+
 /// One step of a path into a JSON document.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Segment {

@@ -1,6 +1,6 @@
 //! `thinwall collide`: one straight-line step of particles from a CSV file against a body,
-//! written to another CSV file, so anyone can check the collision step against their own
-//! reference.
+//! still or moving, written to another CSV file, so anyone can check the collision step
+//! against their own reference.
 
 use std::path::{Path, PathBuf};
 
@@ -80,6 +80,9 @@ pub fn parse_particles(text: &str, source: &Path) -> Result<ParticleTable> {
 }
 
 /// One step of `dt` seconds for every particle against `body`; returns the hit counts.
+/// A body with a motion starts the step at its pose at `t = 0` and moves by
+/// [`Trajectory::step_motion`](collide_core::Trajectory::step_motion)`(0, dt)`; positions
+/// and velocities, in and out, are in the world frame.
 ///
 /// # Errors
 /// [`SceneError::Invalid`] naming the row's file and line when a particle's straight-line
@@ -108,10 +111,17 @@ pub fn collide(
         });
     }
     let d = &body.desc;
-    let b = Body::new(&body.grid)
+    let mut b = Body::new(&body.grid)
         .with_thickness(d.thickness.0)
         .with_restitution(d.restitution.0)
         .with_friction(d.friction.0);
+    // A moving body starts the step at its pose at t = 0 and moves by its motion over dt.
+    if let Some(trajectory) = body.trajectory()? {
+        let motion = trajectory
+            .step_motion(0.0, dt)
+            .map_err(|e| SceneError::invalid("body motion", e.to_string()))?;
+        b = b.with_motion(motion);
+    }
     let mut hits = vec![0u32; particles.positions.len()];
     let report = mode
         .build()

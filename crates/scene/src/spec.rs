@@ -22,9 +22,15 @@
 //! [`crate::body`]), plus an optional `name`; mesh paths are relative to the scene file.
 //! Every fault, whether the parser or a later check finds it, is reported as
 //! `FILE:LINE:COLUMN: field `PATH`: what is wrong`.
+//!
+//! A body with a `motion` ([`crate::motion`]) follows it in scene time, from its pose at
+//! `t = 0`: the checks of where a body is (in the domain, not around a nozzle) take it
+//! there.
 
 use std::path::{Path, PathBuf};
 
+use collide_core::Pose;
+use collide_core::math::Aabb;
 use fluid_walls::{SdfWalls, Wall};
 use sph_core::{
     Bounds, Emitter, FluidParams, Limits, NeighbourGrid, Point, Real, Simulation, SimulationConfig, SphError,
@@ -35,7 +41,7 @@ use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, bu
 use crate::error::{Result, SceneError};
 use crate::frames::FrameFormat;
 use crate::leaks::{LeakCounter, LeakOptions};
-use crate::locate::locate;
+use crate::locate::located;
 use crate::mode::Mode;
 use crate::solver::SolverChoice;
 
@@ -426,14 +432,23 @@ impl LoadedScene {
         // Bodies: shape fields, then the grids (sdf-grid bounds their size).
         let mut bodies = Vec::with_capacity(scene.bodies.len());
         let mut names = Vec::with_capacity(scene.bodies.len());
+        // Each body's pose at time 0 (the identity for a still one).
+        let mut starts = Vec::with_capacity(scene.bodies.len());
         for (k, desc) in scene.bodies.iter().enumerate() {
             let path = format!("bodies[{k}]");
             desc.shape
                 .check()
                 .map_err(|(field, message)| fault(&format!("{path}.{field}"), message))?;
             let body = build_body(desc.clone(), base, source).map_err(|e| body_fault(&fault, &path, e))?;
+            let trajectory = body.trajectory().map_err(|e| body_fault(&fault, &path, e))?;
+            let start = trajectory
+                .as_ref()
+                .map_or_else(Pose::identity, |t| t.pose_at(0.0));
             let grid_box = body.grid.spec().bounds();
-            let overlaps = (0..3).all(|a| grid_box.min[a] < domain.max[a] && grid_box.max[a] > domain.min[a]);
+            let corners = box_corners(&grid_box).map(|c| start.to_world(&c));
+            let overlaps = (0..3).all(|a| {
+                corners.iter().any(|c| c[a] < domain.max[a]) && corners.iter().any(|c| c[a] > domain.min[a])
+            });
             if !overlaps {
                 return Err(fault(&path, "the body lies entirely outside the domain".into()));
             }
@@ -446,12 +461,14 @@ impl LoadedScene {
             }
             names.push(name);
             bodies.push(body);
+            starts.push(start);
         }
         // Nozzles must not sit inside a solid: their particles would be born in a wall.
         for (k, e) in scene.emitters.iter().enumerate() {
             let c = e.center.point();
-            for (b, name) in bodies.iter().zip(&names) {
+            for ((b, name), start) in bodies.iter().zip(&names).zip(&starts) {
                 let gb = b.grid.spec().bounds();
+                let c = start.to_body(&c);
                 if b.desc.shell || (0..3).any(|a| c[a] < gb.min[a] || c[a] > gb.max[a]) {
                     continue;
                 }
@@ -511,7 +528,15 @@ impl LoadedScene {
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
         let fault = |path: &str, message: String| located(&self.text, &self.source, path, message);
-        let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
+        let walls = self
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                b.wall()
+                    .map_err(|e| body_fault(&fault, &format!("bodies[{k}]"), e))
+            })
+            .collect::<Result<Vec<Wall>>>()?;
         let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| fault("bodies", e.to_string()))?;
         let solver = sc
             .solver
@@ -588,18 +613,6 @@ impl LoadedScene {
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
-/// A fault at the field `path` of the scene `text` read from `source`, at its line.
-fn located(text: &str, source: &Path, path: &str, message: String) -> SceneError {
-    let (line, column) = locate(text, path).unwrap_or((1, 1));
-    SceneError::Json {
-        path: source.to_path_buf(),
-        line,
-        column,
-        field: Some(path.to_string()),
-        message,
-    }
-}
-
 /// The fluid's parameters as the scene sets them.
 fn fluid_params(sc: &Scene) -> FluidParams {
     FluidParams {
@@ -633,6 +646,17 @@ fn solver_field(choice: &SolverChoice, e: &SceneError) -> String {
         Some(name) if params.get(name).is_some() => format!("solver.{name}"),
         _ => "solver".into(),
     }
+}
+
+/// The eight corners of a box.
+fn box_corners(b: &Aabb) -> [Point; 8] {
+    std::array::from_fn(|i| {
+        Point::new(
+            if i & 1 == 0 { b.min.x } else { b.max.x },
+            if i & 2 == 0 { b.min.y } else { b.max.y },
+            if i & 4 == 0 { b.min.z } else { b.max.z },
+        )
+    })
 }
 
 fn inside(b: &Bounds, p: &Point) -> bool {
@@ -841,6 +865,37 @@ mod tests {
                 .to_string();
             assert!(e.contains("time_step.fixed"), "{e}");
         }
+    }
+
+    /// GOOD with the membrane moving by `motion`.
+    fn moving(motion: &str) -> Result<LoadedScene> {
+        let from = r#""cell_size": 0.01}"#;
+        assert!(GOOD.contains(from));
+        load(&GOOD.replacen(from, &format!(r#""cell_size": 0.01, "motion": {motion}}}"#), 1))
+    }
+
+    #[test]
+    fn a_moving_body_builds_and_is_written_back() {
+        let s = moving(r#"{"constant": {"linear_velocity": [0, 5, 0]}}"#).unwrap();
+        assert!(s.bodies[0].is_moving());
+        assert!(s.build().is_ok());
+        let v = s.with_step_and_mode(0.0025, Mode::Penetration).unwrap();
+        assert_eq!(
+            load(&v.text).unwrap().scene,
+            v.scene,
+            "the motion is written back"
+        );
+    }
+
+    #[test]
+    fn a_body_placed_outside_by_its_first_key_is_refused() {
+        let m = moving(r#"{"keyframes": [{"time": 0, "position": [5, 0, 0]}]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.starts_with("scene.json:10:") && m.contains("entirely outside"),
+            "{m}"
+        );
     }
 
     #[test]

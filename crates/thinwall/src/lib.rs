@@ -30,7 +30,8 @@ struct Cli {
 enum Command {
     /// One straight-line step of every particle in IN.csv against a body, written to OUT.csv.
     Collide {
-        /// Body description (JSON).
+        /// Body description (JSON); a body with a `motion` starts the step at its pose at
+        /// t = 0 and moves by it over the step (the output is in the world frame).
         #[arg(long)]
         body: PathBuf,
         /// Collision mode: predictive, predictive-paper or penetration.
