@@ -34,6 +34,7 @@ pub mod probe;
 pub mod run;
 pub mod solver;
 pub mod spec;
+pub mod surface;
 
 pub use error::{Result, SceneError};
 pub use mode::Mode;

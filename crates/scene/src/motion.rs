@@ -1,5 +1,6 @@
 //! A body's prescribed motion as written in `BODY.json` and scene files, turned into a
-//! `collide_core` [`Trajectory`].
+//! `collide_core` [`Trajectory`], and the check that a scene's moving body stays in the
+//! scene's domain.
 //!
 //! `"motion"` holds exactly one of three kinds (times in seconds of scene time, lengths
 //! in metres, angles in radians, all in the world frame; axes need not be unit length):
@@ -34,7 +35,7 @@
 use std::sync::Arc;
 
 use collide_core::math::na::Quaternion;
-use collide_core::math::{Point, Real, Vector};
+use collide_core::math::{Aabb, Point, Real, Vector};
 use collide_core::{Constant, Keyframe, Keyframes, Oscillation, Sinusoid, Trajectory};
 
 use crate::body::{Positive, Vec3};
@@ -344,6 +345,95 @@ impl MotionDesc {
         let m = Keyframes::new(built).map_err(core("keyframes"))?;
         Ok(Arc::new(m))
     }
+
+    /// The times at which the domain check looks at the body over a run of `duration`
+    /// seconds: every hundredth of the run, or closer where the motion is faster (16 a
+    /// period of an oscillation, one every 5 degrees of a constant turn, 16 between two
+    /// keys), at most [`MAX_SAMPLES`] evenly spaced, plus every key in the run.
+    pub fn sample_times(&self, duration: Real) -> Vec<Real> {
+        let mut intervals: Real = 100.0;
+        if let Some(c) = &self.constant {
+            let turn = c.angular_velocity.vector().norm() * duration;
+            intervals = intervals.max(turn / Real::to_radians(5.0));
+        }
+        if let Some(o) = &self.oscillation {
+            let fastest = [
+                o.translation.map(|s| s.frequency.0),
+                o.rotation.map(|s| s.frequency.0),
+            ]
+            .into_iter()
+            .flatten()
+            .fold(0.0, Real::max);
+            intervals = intervals.max(16.0 * fastest * duration);
+        }
+        let n = intervals.ceil().min(MAX_SAMPLES as Real) as usize;
+        let mut times: Vec<Real> = (0..=n).map(|i| duration * i as Real / n as Real).collect();
+        if let Some(keys) = &self.keyframes {
+            for w in keys.windows(2) {
+                let (a, b) = (w[0].time.0, w[1].time.0);
+                times.extend((0..16).map(|j| a + (b - a) * j as Real / 16.0));
+            }
+            times.extend(keys.iter().map(|k| k.time.0));
+            times.retain(|t| (0.0..=duration).contains(t));
+        }
+        times.sort_by(Real::total_cmp);
+        times.dedup();
+        times
+    }
+}
+
+/// The most evenly spaced times the domain check samples a run at.
+pub const MAX_SAMPLES: usize = 100_000;
+
+/// Where a moving body first leaves the domain: the time, the side of the domain and how
+/// far beyond it (metres) the body then reaches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exit {
+    /// Seconds.
+    pub time: Real,
+    /// The axis (0, 1, 2 for x, y, z) of the side crossed.
+    pub axis: usize,
+    /// Whether it is the side at the domain's largest coordinate.
+    pub high: bool,
+    /// How far beyond that side the body reaches then, metres.
+    pub beyond: Real,
+}
+
+/// The first of `times` at which `trajectory` carries the body `points` (metres, body
+/// frame) more than `tolerance` metres further beyond a side of `domain` (world) than it
+/// reaches at `t = 0`: a body inside the domain at the start must stay inside, and one
+/// that starts reaching past a side (a wall that closes the domain) may reach no
+/// further. `None` if it never does.
+pub fn first_exit(
+    points: &[Point],
+    trajectory: &dyn Trajectory,
+    times: &[Real],
+    domain: &Aabb,
+    tolerance: Real,
+) -> Option<Exit> {
+    // Per side (-x, +x, -y, +y, -z, +z): the most any point reaches beyond it.
+    let reach = |t: Real| {
+        let pose = trajectory.pose_at(t);
+        let mut r = [Real::NEG_INFINITY; 6];
+        for p in points {
+            let x = pose.to_world(p);
+            for a in 0..3 {
+                r[2 * a] = r[2 * a].max(domain.min[a] - x[a]);
+                r[2 * a + 1] = r[2 * a + 1].max(x[a] - domain.max[a]);
+            }
+        }
+        r
+    };
+    let start = reach(0.0).map(|r| r.max(0.0));
+    times.iter().find_map(|&t| {
+        let r = reach(t);
+        (0..6).find(|&s| r[s] > start[s] + tolerance).map(|s| Exit {
+            time: t,
+            axis: s / 2,
+            high: s % 2 == 1,
+            beyond: r[s],
+        })
+    })
 }
 
 #[cfg(test)]
@@ -538,5 +628,57 @@ mod tests {
         let m = e.to_string();
         assert!(m.starts_with(&format!("BODY.json:{line}:")), "{m}");
         assert!(m.contains(&format!("field `{field}")) && m.contains(words), "{m}");
+    }
+
+    #[test]
+    fn samples_cover_the_run_and_its_keys() {
+        let m = parse(
+            r#"{"keyframes": [{"time": -1, "position": [0, 0, 0]}, {"time": 0.123, "position": [1, 0, 0]},
+                {"time": 9, "position": [1, 0, 0]}]}"#,
+        )
+        .unwrap();
+        let t = m.sample_times(2.0);
+        assert!(t.contains(&0.123) && t.contains(&0.0) && t.contains(&2.0));
+        assert!(t.windows(2).all(|w| w[0] < w[1]) && t.iter().all(|t| (0.0..=2.0).contains(t)));
+        let fast = parse(
+            r#"{"oscillation": {"translation": {"amplitude": 1, "frequency": 50, "axis": [1, 0, 0]}}}"#,
+        )
+        .unwrap();
+        assert_eq!(fast.sample_times(2.0).len(), 1601);
+    }
+
+    #[test]
+    fn a_body_carried_out_of_the_domain_is_found_when_it_leaves() {
+        let domain = Aabb::new(Point::new(-1.0, -1.0, -1.0), Point::new(1.0, 1.0, 1.0));
+        let cube: Vec<Point> = (0..8)
+            .map(|i| {
+                Point::new(
+                    (i & 1) as Real - 0.5,
+                    ((i >> 1) & 1) as Real - 0.5,
+                    ((i >> 2) & 1) as Real - 0.5,
+                ) * 0.2
+            })
+            .collect();
+        let m = parse(r#"{"constant": {"linear_velocity": [0, 1, 0]}}"#)
+            .unwrap()
+            .trajectory()
+            .unwrap();
+        let times: Vec<Real> = (0..=100).map(|i| i as Real * 0.01).collect();
+        let exit = first_exit(&cube, &*m, &times, &domain, 0.005).unwrap();
+        // The top at 0.1 + t passes 1 + 0.005 first at t = 0.91.
+        assert!(
+            (exit.time - 0.91).abs() < 1e-9 && exit.axis == 1 && exit.high,
+            "{exit:?}"
+        );
+        assert!(first_exit(&cube, &*m, &times[..90], &domain, 0.005).is_none());
+        // A body that starts reaching 0.5 m past the bottom may go on doing so, not further.
+        let low: Vec<Point> = cube.iter().map(|p| p - Vector::new(0.0, 1.4, 0.0)).collect();
+        let sink = parse(r#"{"constant": {"linear_velocity": [0, -1, 0]}}"#)
+            .unwrap()
+            .trajectory()
+            .unwrap();
+        assert!(first_exit(&low, &*m, &times[..50], &domain, 0.005).is_none());
+        let e = first_exit(&low, &*sink, &times, &domain, 0.005).unwrap();
+        assert!(e.axis == 1 && !e.high && e.time == 0.01, "{e:?}");
     }
 }

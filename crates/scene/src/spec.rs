@@ -24,8 +24,14 @@
 //! `FILE:LINE:COLUMN: field `PATH`: what is wrong`.
 //!
 //! A body with a `motion` ([`crate::motion`]) follows it in scene time, from its pose at
-//! `t = 0`: the checks of where a body is (in the domain, not around a nozzle) take it
-//! there.
+//! `t = 0`, and must stay in the domain: its surface ([`crate::surface`]; a plane clipped
+//! to the body's grid box), posed at every time of
+//! [`MotionDesc::sample_times`](crate::motion::MotionDesc::sample_times) over the
+//! duration, may reach no more than half a particle spacing further past a side of the
+//! domain than it does at `t = 0`. So a body inside the domain stays inside, and a wall
+//! that reaches past the domain to close it may not move further out; the grid's margin
+//! around the surface does not count. A scene that breaks this is refused at the body's
+//! `motion`, with the time and the side.
 
 use std::path::{Path, PathBuf};
 
@@ -43,6 +49,7 @@ use crate::frames::FrameFormat;
 use crate::leaks::{LeakCounter, LeakOptions};
 use crate::locate::located;
 use crate::mode::Mode;
+use crate::motion::first_exit;
 use crate::solver::SolverChoice;
 
 /// Bytes a particle costs over a run, all arrays together (fluid state, neighbour lists,
@@ -453,6 +460,28 @@ impl LoadedScene {
                 return Err(fault(&path, "the body lies entirely outside the domain".into()));
             }
             let name = desc.name.clone().unwrap_or_else(|| format!("body {k}"));
+            if let (Some(t), Some(motion)) = (&trajectory, &desc.motion) {
+                let surface = crate::surface::triangulate(body.geometry.surface(), &grid_box);
+                let times = motion.sample_times(duration);
+                let room = Aabb::new(scene.domain.min.point(), scene.domain.max.point());
+                if let Some(exit) = first_exit(&surface.vertices, &**t, &times, &room, 0.5 * s) {
+                    let (axis, side) = (["x", "y", "z"][exit.axis], if exit.high { "max" } else { "min" });
+                    return Err(fault(
+                        &format!("{path}.motion"),
+                        format!(
+                            "carries body `{name}` {:.4} m past the domain's {side} {axis} ({axis} = {}) \
+                             at t = {:.6} s; enlarge the domain or change the motion",
+                            exit.beyond,
+                            if exit.high {
+                                room.max[exit.axis]
+                            } else {
+                                room.min[exit.axis]
+                            },
+                            exit.time
+                        ),
+                    ));
+                }
+            }
             if names.contains(&name) {
                 return Err(fault(
                     &format!("{path}.name"),
@@ -875,7 +904,20 @@ mod tests {
     }
 
     #[test]
-    fn a_moving_body_builds_and_is_written_back() {
+    fn a_body_carried_out_of_the_domain_is_refused_with_the_time() {
+        // Up at 10 m/s from y = 0.2: past the top (y = 1) after 0.08 s of the 0.1 s run.
+        let m = moving(r#"{"constant": {"linear_velocity": [0, 10, 0]}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.starts_with("scene.json:11:"), "{m}");
+        assert!(
+            m.contains("bodies[0].motion")
+                && m.contains("`membrane`")
+                && m.contains("max y")
+                && m.contains("t = 0.08"),
+            "{m}"
+        );
+        // A slower one stays in; so does a shake within the domain, but not a wider one.
         let s = moving(r#"{"constant": {"linear_velocity": [0, 5, 0]}}"#).unwrap();
         assert!(s.bodies[0].is_moving());
         assert!(s.build().is_ok());
@@ -885,6 +927,19 @@ mod tests {
             v.scene,
             "the motion is written back"
         );
+        let shake = |amplitude: f64| {
+            moving(&format!(
+                r#"{{"oscillation": {{"translation": {{"amplitude": {amplitude}, "frequency": 20, "axis": [1, 0, 0]}}}}}}"#
+            ))
+        };
+        assert!(shake(0.09).is_ok());
+        let m = shake(0.2).unwrap_err().to_string();
+        assert!(m.contains("max x") || m.contains("min x"), "{m}");
+        // A turn that swings the membrane's corners past the sides.
+        let m = moving(r#"{"constant": {"angular_velocity": [0, 0, 20]}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("past the domain"), "{m}");
     }
 
     #[test]
