@@ -3,10 +3,10 @@
 //!
 //! This crate reads and writes files: body descriptions (`BODY.json`) and scene files
 //! with every fault placed at its line, meshes and grid caches by path, the run driver's
-//! frames (VTK, PLY), checkpoints and `summary.json`, all written atomically (a temporary
-//! file renamed into place, so a reader never sees half a file). It counts leaks from each
-//! body's true geometry. The crates below it stay free of I/O and configuration; the
-//! studies live above it, in `harness`.
+//! frames (VTK, PLY), moving bodies' surfaces and poses, checkpoints and `summary.json`,
+//! all written atomically (a temporary file renamed into place, so a reader never sees
+//! half a file). It counts leaks from each body's true geometry. The crates below it stay
+//! free of I/O and configuration; the studies live above it, in `harness`.
 //!
 //! ```
 //! use std::path::Path;

@@ -5,10 +5,25 @@
 //! `frames.pvd` (the frames with their times, for ParaView), `checkpoint.bin` and
 //! `summary.json`. [`resume`] continues from the last checkpoint: a killed run loses at
 //! most one frame interval, and the resumed run is bitwise the run that was not killed.
+//!
+//! A scene with moving bodies also gets, for each, its surface once in the body's own
+//! frame, `body_NAME.obj` ([`crate::surface`]; `NAME` with every character but letters,
+//! digits, `-` and `_` replaced by `_`), and `bodies.jsonl`: one line per frame and
+//! moving body, `{"frame": N, "time": t, "body": "NAME", "translation": [x, y, z],
+//! "rotation": [w, x, y, z]}`, the map `X = R x + T` (metres, unit quaternion) from the
+//! body as generated, and as in its OBJ file, to the world at the frame's time. A viewer
+//! shows the body moving by giving the OBJ's object that transform frame by frame
+//! (ParaView: a Transform filter; Blender: the object's location and quaternion
+//! rotation, the OBJ imported without axis conversion). The poses come from the body's
+//! trajectory, a pure function of time, so `bodies.jsonl` is rewritten whole with every
+//! frame, atomically (as `frames.pvd` is), and again on [`resume`] for the frames its
+//! checkpoint names.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
+use collide_core::Trajectory;
 use sph_core::{BoundaryReport, Real, Simulation, StepTimings};
 
 use crate::error::{Result, SceneError};
@@ -24,6 +39,101 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const SUMMARY_FILE: &str = "summary.json";
 /// The ParaView collection of the VTK frames.
 pub const PVD_FILE: &str = "frames.pvd";
+/// The poses of the moving bodies, a JSON object a line.
+pub const BODIES_FILE: &str = "bodies.jsonl";
+
+/// One line of `bodies.jsonl`: where a moving body is at a frame.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BodyPose {
+    /// The frame's index.
+    pub frame: usize,
+    /// The frame's simulated time, seconds.
+    pub time: Real,
+    /// The body's name.
+    pub body: String,
+    /// `T` of `X = R x + T`, metres (world).
+    pub translation: [Real; 3],
+    /// `R` of `X = R x + T`, a unit quaternion `[w, x, y, z]`.
+    pub rotation: [Real; 4],
+}
+
+/// A moving body of a run: its name, its path and the file of its surface.
+#[derive(Clone, Debug)]
+struct Moving {
+    index: usize,
+    name: String,
+    trajectory: Arc<dyn Trajectory>,
+    surface_file: String,
+}
+
+/// The scene's moving bodies, in the scene's order.
+fn moving_bodies(scene: &LoadedScene) -> Result<Vec<Moving>> {
+    let mut out: Vec<Moving> = Vec::new();
+    for (index, (body, name)) in scene.bodies.iter().zip(&scene.names).enumerate() {
+        let Some(trajectory) = body.trajectory()? else {
+            continue;
+        };
+        let stem: String = name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let mut surface_file = format!("body_{stem}.obj");
+        // Two names that differ only in replaced characters: the body's index tells them apart.
+        if out.iter().any(|m| m.surface_file == surface_file) {
+            surface_file = format!("body_{stem}_{index}.obj");
+        }
+        out.push(Moving {
+            index,
+            name: name.clone(),
+            trajectory,
+            surface_file,
+        });
+    }
+    Ok(out)
+}
+
+/// `bodies.jsonl` for the frames at `times`: every moving body at every frame, frame by
+/// frame.
+fn bodies_jsonl(moving: &[Moving], times: &[Real]) -> String {
+    let mut text = String::new();
+    for (frame, &time) in times.iter().enumerate() {
+        for m in moving {
+            let pose = m.trajectory.pose_at(time);
+            let q = pose.rotation.coords;
+            let line = BodyPose {
+                frame,
+                time,
+                body: m.name.clone(),
+                translation: pose.translation.into(),
+                rotation: [q.w, q.x, q.y, q.z],
+            };
+            // A struct of numbers and a string always encodes.
+            text.push_str(&serde_json::to_string(&line).unwrap_or_default());
+            text.push('\n');
+        }
+    }
+    text
+}
+
+/// Writes each moving body's surface, in its own frame, as `body_NAME.obj`.
+fn write_surfaces(out: &Path, scene: &LoadedScene, moving: &[Moving]) -> Result<()> {
+    for m in moving {
+        let body = &scene.bodies[m.index];
+        let surface = crate::surface::triangulate(body.geometry.surface(), &body.grid.spec().bounds());
+        let header = format!(
+            "thinwall body `{}`, in its own frame (metres); {BODIES_FILE} poses it in the world",
+            m.name
+        );
+        surface.write_obj(&out.join(&m.surface_file), &header)?;
+    }
+    Ok(())
+}
 
 /// Where a run stands, reported after every step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -247,12 +357,15 @@ pub fn run(
         wall_seconds: 0.0,
         resumed: 0,
     };
+    let moving = moving_bodies(scene)?;
+    write_surfaces(out, scene, &moving)?;
     let mut runner = Runner {
         scene,
         out,
         sim,
         counter,
         state,
+        moving,
     };
     runner.frame()?;
     runner.drive(observe)
@@ -316,12 +429,20 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
     let mut counter = scene.leak_counter(LeakOptions::default())?;
     counter.restore(std::mem::take(&mut state.leaked_ids))?;
     state.resumed += 1;
+    // A run stopped after its last frame's poses but before its checkpoint lists a frame
+    // the checkpoint does not: the poses are written again for the frames it names.
+    let moving = moving_bodies(&scene)?;
+    write_surfaces(out, &scene, &moving)?;
+    if !moving.is_empty() {
+        crate::io::write_string(&out.join(BODIES_FILE), &bodies_jsonl(&moving, &state.frame_times))?;
+    }
     let mut runner = Runner {
         scene: &scene,
         out,
         sim,
         counter,
         state,
+        moving,
     };
     runner.drive(observe)
 }
@@ -363,8 +484,9 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE].contains(&name)
+            [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
                 || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
+                || (name.starts_with("body_") && name.ends_with(".obj"))
         })
         .collect();
     if ours.is_empty() {
@@ -392,6 +514,7 @@ struct Runner<'a> {
     sim: Simulation,
     counter: LeakCounter,
     state: RunState,
+    moving: Vec<Moving>,
 }
 
 impl Runner<'_> {
@@ -470,8 +593,8 @@ impl Runner<'_> {
         Ok(false)
     }
 
-    /// Writes the next frame, the ParaView index and the checkpoint, in that order: a
-    /// checkpoint never refers to a frame that is not on disk.
+    /// Writes the next frame, the ParaView index, the bodies' poses and the checkpoint, in
+    /// that order: a checkpoint never refers to a frame that is not on disk.
     fn frame(&mut self) -> Result<()> {
         let output = &self.scene.scene.output;
         let index = self.state.frame_times.len();
@@ -491,6 +614,10 @@ impl Runner<'_> {
         self.state.frame_times.push(self.sim.time());
         if output.formats.contains(&FrameFormat::Vtk) {
             crate::io::write_string(&self.out.join(PVD_FILE), &pvd(&self.state.frame_times))?;
+        }
+        if !self.moving.is_empty() {
+            let text = bodies_jsonl(&self.moving, &self.state.frame_times);
+            crate::io::write_string(&self.out.join(BODIES_FILE), &text)?;
         }
         if output.checkpoint {
             self.state.leaked_ids = self.counter.leaked_ids();
@@ -583,6 +710,101 @@ fn pvd(times: &[Real]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small block of fluid beside a cube that slides along x and turns about y.
+    const MOVING: &str = r#"{
+  "solver": {"name": "dfsph"},
+  "spacing": 0.05,
+  "time_step": {"fixed": 0.005},
+  "duration": 0.05,
+  "domain": {"min": [-0.6, -0.6, -0.6], "max": [0.6, 0.6, 0.6]},
+  "fluid": [{"min": [-0.1, -0.1, -0.1], "max": [0.1, 0.1, 0.1]}],
+  "bodies": [
+    {"name": "slider 1", "shape": {"kind": "box", "min": [-0.45, -0.1, -0.1], "max": [-0.25, 0.1, 0.1]},
+     "cell_size": 0.05,
+     "motion": {"constant": {"linear_velocity": [1, 0, 0], "angular_velocity": [0, 4, 0], "center": [-0.35, 0, 0]}}},
+    {"name": "floor", "shape": {"kind": "box", "min": [-0.5, -0.5, -0.5], "max": [0.5, -0.4, 0.5]},
+     "cell_size": 0.05}
+  ],
+  "output": {"frame_rate": 100, "formats": ["vtk"]}
+}"#;
+
+    fn moving_scene() -> LoadedScene {
+        LoadedScene::from_text(MOVING.to_string(), Path::new("moving.json"), Path::new(".")).unwrap()
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("thinwall-run-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    fn poses(dir: &Path) -> Vec<BodyPose> {
+        std::fs::read_to_string(dir.join(BODIES_FILE))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn a_moving_body_writes_its_poses_and_its_surface() {
+        let scene = moving_scene();
+        let dir = scratch("poses");
+        let summary = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap();
+        assert_eq!(summary.frames, 6);
+        let lines = poses(&dir);
+        // One line per frame for the moving body; the still floor has none.
+        assert_eq!(lines.len(), 6);
+        let trajectory = scene.bodies[0].trajectory().unwrap().unwrap();
+        for (k, line) in lines.iter().enumerate() {
+            assert_eq!((line.frame, line.body.as_str()), (k, "slider 1"));
+            assert!((line.time - 0.01 * k as Real).abs() < 1e-12, "{line:?}");
+            let pose = trajectory.pose_at(line.time);
+            let q = pose.rotation.coords;
+            assert_eq!(line.rotation, [q.w, q.x, q.y, q.z]);
+            assert_eq!(line.translation, <[Real; 3]>::from(pose.translation));
+            // The centre moves at 1 m/s and the body turns 4 rad/s about y.
+            let center = pose.to_world(&sph_core::Point::new(-0.35, 0.0, 0.0));
+            assert!((center.x - (-0.35 + line.time)).abs() < 1e-12);
+            assert!((pose.rotation.angle() - 4.0 * line.time).abs() < 1e-12);
+        }
+        let obj = std::fs::read_to_string(dir.join("body_slider_1.obj")).unwrap();
+        assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 12);
+        assert!(!dir.join("body_floor.obj").exists());
+        // An earlier run's pose and surface files are its own: overwriting clears them.
+        let e = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap_err();
+        assert!(e.to_string().contains("earlier run"), "{e}");
+    }
+
+    #[test]
+    fn a_resumed_run_keeps_the_poses_to_its_frames() {
+        let scene = moving_scene();
+        let straight = scratch("poses-straight");
+        run(&scene, &straight, RunOptions::default(), &mut |_| Flow::Continue).unwrap();
+        let dir = scratch("poses-stopped");
+        let mut stop = |p: &Progress| if p.steps == 5 { Flow::Stop } else { Flow::Continue };
+        let stopped = run(&scene, &dir, RunOptions::default(), &mut stop).unwrap();
+        assert_eq!(poses(&dir).len(), stopped.frames);
+        // As if the run was killed after writing a frame's poses but before its checkpoint.
+        let mut text = std::fs::read_to_string(dir.join(BODIES_FILE)).unwrap();
+        text.push_str(
+            r#"{"frame":99,"time":9.0,"body":"slider 1","translation":[0,0,0],"rotation":[1,0,0,0]}"#,
+        );
+        std::fs::write(dir.join(BODIES_FILE), text).unwrap();
+        std::fs::remove_file(dir.join("body_slider_1.obj")).unwrap();
+        resume(&dir, &mut |_| Flow::Continue).unwrap();
+        for file in [BODIES_FILE, "body_slider_1.obj", PVD_FILE] {
+            let (a, b) = (std::fs::read(straight.join(file)), std::fs::read(dir.join(file)));
+            assert!(a.unwrap() == b.unwrap(), "{file} differs");
+        }
+        // Stopped at once after resuming, it names only the checkpoint's frames.
+        let dir = scratch("poses-stopped-again");
+        run(&scene, &dir, RunOptions::default(), &mut stop).unwrap();
+        std::fs::write(dir.join(BODIES_FILE), "").unwrap();
+        resume(&dir, &mut |_| Flow::Stop).unwrap();
+        assert_eq!(poses(&dir).len(), stopped.frames);
+    }
 
     #[test]
     fn a_run_state_from_before_input_fingerprints_still_reads() {
