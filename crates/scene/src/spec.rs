@@ -22,9 +22,21 @@
 //! [`crate::body`]), plus an optional `name`; mesh paths are relative to the scene file.
 //! Every fault, whether the parser or a later check finds it, is reported as
 //! `FILE:LINE:COLUMN: field `PATH`: what is wrong`.
+//!
+//! A body with a `motion` ([`crate::motion`]) follows it in scene time, from its pose at
+//! `t = 0`, and must stay in the domain: its surface ([`crate::surface`]; a plane clipped
+//! to the body's grid box), posed at every time of
+//! [`MotionDesc::sample_times`](crate::motion::MotionDesc::sample_times) over the
+//! duration, may reach no more than half a particle spacing further past a side of the
+//! domain than it does at `t = 0`. So a body inside the domain stays inside, and a wall
+//! that reaches past the domain to close it may not move further out; the grid's margin
+//! around the surface does not count. A scene that breaks this is refused at the body's
+//! `motion`, with the time and the side.
 
 use std::path::{Path, PathBuf};
 
+use collide_core::Pose;
+use collide_core::math::Aabb;
 use fluid_walls::{SdfWalls, Wall};
 use sph_core::{
     Bounds, Emitter, FluidParams, Limits, NeighbourGrid, Point, Real, Simulation, SimulationConfig, SphError,
@@ -35,8 +47,9 @@ use crate::body::{BodyDesc, BoxDesc, LoadedBody, NonNegative, Positive, Vec3, bu
 use crate::error::{Result, SceneError};
 use crate::frames::FrameFormat;
 use crate::leaks::{LeakCounter, LeakOptions};
-use crate::locate::locate;
+use crate::locate::located;
 use crate::mode::Mode;
+use crate::motion::first_exit;
 use crate::solver::SolverChoice;
 
 /// Bytes a particle costs over a run, all arrays together (fluid state, neighbour lists,
@@ -426,18 +439,49 @@ impl LoadedScene {
         // Bodies: shape fields, then the grids (sdf-grid bounds their size).
         let mut bodies = Vec::with_capacity(scene.bodies.len());
         let mut names = Vec::with_capacity(scene.bodies.len());
+        // Each body's pose at time 0 (the identity for a still one).
+        let mut starts = Vec::with_capacity(scene.bodies.len());
         for (k, desc) in scene.bodies.iter().enumerate() {
             let path = format!("bodies[{k}]");
             desc.shape
                 .check()
                 .map_err(|(field, message)| fault(&format!("{path}.{field}"), message))?;
             let body = build_body(desc.clone(), base, source).map_err(|e| body_fault(&fault, &path, e))?;
+            let trajectory = body.trajectory().map_err(|e| body_fault(&fault, &path, e))?;
+            let start = trajectory
+                .as_ref()
+                .map_or_else(Pose::identity, |t| t.pose_at(0.0));
             let grid_box = body.grid.spec().bounds();
-            let overlaps = (0..3).all(|a| grid_box.min[a] < domain.max[a] && grid_box.max[a] > domain.min[a]);
+            let corners = box_corners(&grid_box).map(|c| start.to_world(&c));
+            let overlaps = (0..3).all(|a| {
+                corners.iter().any(|c| c[a] < domain.max[a]) && corners.iter().any(|c| c[a] > domain.min[a])
+            });
             if !overlaps {
                 return Err(fault(&path, "the body lies entirely outside the domain".into()));
             }
             let name = desc.name.clone().unwrap_or_else(|| format!("body {k}"));
+            if let (Some(t), Some(motion)) = (&trajectory, &desc.motion) {
+                let surface = crate::surface::triangulate(body.geometry.surface(), &grid_box);
+                let times = motion.sample_times(duration);
+                let room = Aabb::new(scene.domain.min.point(), scene.domain.max.point());
+                if let Some(exit) = first_exit(&surface.vertices, &**t, &times, &room, 0.5 * s) {
+                    let (axis, side) = (["x", "y", "z"][exit.axis], if exit.high { "max" } else { "min" });
+                    return Err(fault(
+                        &format!("{path}.motion"),
+                        format!(
+                            "carries body `{name}` {:.4} m past the domain's {side} {axis} ({axis} = {}) \
+                             at t = {:.6} s; enlarge the domain or change the motion",
+                            exit.beyond,
+                            if exit.high {
+                                room.max[exit.axis]
+                            } else {
+                                room.min[exit.axis]
+                            },
+                            exit.time
+                        ),
+                    ));
+                }
+            }
             if names.contains(&name) {
                 return Err(fault(
                     &format!("{path}.name"),
@@ -446,12 +490,14 @@ impl LoadedScene {
             }
             names.push(name);
             bodies.push(body);
+            starts.push(start);
         }
         // Nozzles must not sit inside a solid: their particles would be born in a wall.
         for (k, e) in scene.emitters.iter().enumerate() {
             let c = e.center.point();
-            for (b, name) in bodies.iter().zip(&names) {
+            for ((b, name), start) in bodies.iter().zip(&names).zip(&starts) {
                 let gb = b.grid.spec().bounds();
+                let c = start.to_body(&c);
                 if b.desc.shell || (0..3).any(|a| c[a] < gb.min[a] || c[a] > gb.max[a]) {
                     continue;
                 }
@@ -511,7 +557,15 @@ impl LoadedScene {
     pub fn build(&self) -> Result<Simulation> {
         let sc = &self.scene;
         let fault = |path: &str, message: String| located(&self.text, &self.source, path, message);
-        let walls: Vec<Wall> = self.bodies.iter().map(LoadedBody::wall).collect();
+        let walls = self
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                b.wall()
+                    .map_err(|e| body_fault(&fault, &format!("bodies[{k}]"), e))
+            })
+            .collect::<Result<Vec<Wall>>>()?;
         let walls = SdfWalls::new(walls, sc.collision.build()).map_err(|e| fault("bodies", e.to_string()))?;
         let solver = sc
             .solver
@@ -588,18 +642,6 @@ impl LoadedScene {
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
-/// A fault at the field `path` of the scene `text` read from `source`, at its line.
-fn located(text: &str, source: &Path, path: &str, message: String) -> SceneError {
-    let (line, column) = locate(text, path).unwrap_or((1, 1));
-    SceneError::Json {
-        path: source.to_path_buf(),
-        line,
-        column,
-        field: Some(path.to_string()),
-        message,
-    }
-}
-
 /// The fluid's parameters as the scene sets them.
 fn fluid_params(sc: &Scene) -> FluidParams {
     FluidParams {
@@ -633,6 +675,17 @@ fn solver_field(choice: &SolverChoice, e: &SceneError) -> String {
         Some(name) if params.get(name).is_some() => format!("solver.{name}"),
         _ => "solver".into(),
     }
+}
+
+/// The eight corners of a box.
+fn box_corners(b: &Aabb) -> [Point; 8] {
+    std::array::from_fn(|i| {
+        Point::new(
+            if i & 1 == 0 { b.min.x } else { b.max.x },
+            if i & 2 == 0 { b.min.y } else { b.max.y },
+            if i & 4 == 0 { b.min.z } else { b.max.z },
+        )
+    })
 }
 
 fn inside(b: &Bounds, p: &Point) -> bool {
@@ -841,6 +894,63 @@ mod tests {
                 .to_string();
             assert!(e.contains("time_step.fixed"), "{e}");
         }
+    }
+
+    /// GOOD with the membrane moving by `motion`.
+    fn moving(motion: &str) -> Result<LoadedScene> {
+        let from = r#""cell_size": 0.01}"#;
+        assert!(GOOD.contains(from));
+        load(&GOOD.replacen(from, &format!(r#""cell_size": 0.01, "motion": {motion}}}"#), 1))
+    }
+
+    #[test]
+    fn a_body_carried_out_of_the_domain_is_refused_with_the_time() {
+        // Up at 10 m/s from y = 0.2: past the top (y = 1) after 0.08 s of the 0.1 s run.
+        let m = moving(r#"{"constant": {"linear_velocity": [0, 10, 0]}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.starts_with("scene.json:11:"), "{m}");
+        assert!(
+            m.contains("bodies[0].motion")
+                && m.contains("`membrane`")
+                && m.contains("max y")
+                && m.contains("t = 0.08"),
+            "{m}"
+        );
+        // A slower one stays in; so does a shake within the domain, but not a wider one.
+        let s = moving(r#"{"constant": {"linear_velocity": [0, 5, 0]}}"#).unwrap();
+        assert!(s.bodies[0].is_moving());
+        assert!(s.build().is_ok());
+        let v = s.with_step_and_mode(0.0025, Mode::Penetration).unwrap();
+        assert_eq!(
+            load(&v.text).unwrap().scene,
+            v.scene,
+            "the motion is written back"
+        );
+        let shake = |amplitude: f64| {
+            moving(&format!(
+                r#"{{"oscillation": {{"translation": {{"amplitude": {amplitude}, "frequency": 20, "axis": [1, 0, 0]}}}}}}"#
+            ))
+        };
+        assert!(shake(0.09).is_ok());
+        let m = shake(0.2).unwrap_err().to_string();
+        assert!(m.contains("max x") || m.contains("min x"), "{m}");
+        // A turn that swings the membrane's corners past the sides.
+        let m = moving(r#"{"constant": {"angular_velocity": [0, 0, 20]}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("past the domain"), "{m}");
+    }
+
+    #[test]
+    fn a_body_placed_outside_by_its_first_key_is_refused() {
+        let m = moving(r#"{"keyframes": [{"time": 0, "position": [5, 0, 0]}]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.starts_with("scene.json:10:") && m.contains("entirely outside"),
+            "{m}"
+        );
     }
 
     #[test]
