@@ -308,13 +308,16 @@ pub struct MeshFile {
 }
 
 impl LoadedBody {
-    /// The body as the leak counter takes it, labelled `name`.
+    /// The body as the leak counter takes it, labelled `name`, with its trajectory when it
+    /// moves (so that its leaks are judged in its own frame).
     pub fn leak_body<'a>(&'a self, name: &'a str) -> LeakBody<'a> {
         LeakBody {
             name,
             geometry: &self.geometry,
             grid: &self.grid,
-            trajectory: None,
+            // Parsing built the trajectory once already and refused a motion it could
+            // not build, so a loaded body's motion always builds.
+            trajectory: self.trajectory().ok().flatten(),
         }
     }
 }

@@ -1,7 +1,8 @@
 //! Leaks against the time step: the shipped scenes with a thin shell (the pipe onto a
-//! membrane, the cup) at a ladder of fixed steps, once per collision mode, counting the
-//! particles that got through the shell (judged on the true geometry, see
-//! [`scene::leaks`]).
+//! membrane, the cup, and the moving shells: a paddle, a mixer's blades, a shaken tank, a
+//! rising membrane) at a ladder of fixed steps, once per collision mode, counting the
+//! particles that got through the shell (judged on the true geometry, in a moving body's
+//! own frame, see [`scene::leaks`]).
 //!
 //! The target: no leak with the predictive mode at any step the fluid solver survives,
 //! while the baseline's count grows with the step. A run that blows up is reported with its
@@ -54,6 +55,22 @@ impl Default for LeakageConfig {
                 LadderScene {
                     file: "cup.json".into(),
                     steps: vec![1.25e-3, 2.5e-3, 5e-3, 1e-2, 2e-2],
+                },
+                LadderScene {
+                    file: "paddle.json".into(),
+                    steps: vec![2.5e-3, 5e-3, 1e-2, 2e-2],
+                },
+                LadderScene {
+                    file: "mixer.json".into(),
+                    steps: vec![2.5e-3, 5e-3, 1e-2, 2e-2],
+                },
+                LadderScene {
+                    file: "shaken_tank.json".into(),
+                    steps: vec![2.5e-3, 5e-3, 1e-2, 2e-2],
+                },
+                LadderScene {
+                    file: "rising_membrane.json".into(),
+                    steps: vec![2.5e-3, 5e-3, 1e-2, 2e-2],
                 },
             ],
             modes: Mode::ALL.to_vec(),
@@ -182,8 +199,8 @@ impl LeakageStudy {
         let c = &self.config;
         let mut s = String::from(
             "Particles that leaked through the shell, counted once each from the true geometry \
-             (the membrane's plane, the cup's triangles), at fixed steps; every run simulates the \
-             whole scene. A run that blew up shows the leaks counted before the failure, which is \
+             (the membrane's plane, the cup's triangles, a moving body's shape in its own frame), \
+             at fixed steps; every run simulates the whole scene. A run that blew up shows the leaks counted before the failure, which is \
              named below its table. The plots draw leaked particles + 1 on a log axis, so that zero \
              is drawn (at 1); failed runs are left out of them.\n",
         );
@@ -201,9 +218,14 @@ impl LeakageStudy {
                 .map(|r| r.emitted)
                 .max()
                 .unwrap_or(0);
+            let poured = if emitted > 0 {
+                format!(", {emitted} particles emitted")
+            } else {
+                String::new()
+            };
             s += &format!(
-                "\n### {} (`scenes/{}`, {}, {} s, {} particles emitted)\n\n",
-                scene.title, scene.file, scene.solver, scene.duration, emitted
+                "\n### {} (`scenes/{}`, {}, {} s{})\n\n",
+                scene.title, scene.file, scene.solver, scene.duration, poured
             );
             let mut header = vec!["dt (s)".to_string(), format!("max CFL ({})", cfl_mode.name())];
             header.extend(c.modes.iter().map(|m| m.name().to_string()));
