@@ -1,12 +1,14 @@
 //! The studies behind "fast and accurate" at their quick sizes: leaks against the step
 //! (none with the predictive mode, the baseline's growing), run time against accuracy (a
 //! well-formed table, the predictive mode at least as accurate as the baseline at equal
-//! step), the stable step per solver and mode (every failure named), and the plots of the
-//! one-step error study being those of its committed results.
+//! step), the stable step per solver and mode (every failure named), the plots of the
+//! one-step error study being those of its committed results, and the committed one-step
+//! study against moving bodies being current.
 
 use std::path::{Path, PathBuf};
 
 use harness::collide_accuracy::CollideAccuracy;
+use harness::moving_accuracy::{self, MovingAccuracy, MovingAccuracyConfig};
 use harness::stability;
 use harness::studies::cost_accuracy::{CostAccuracyConfig, CostAccuracyStudy, LEAKS_PLOT_FILE, PLOT_FILE};
 use harness::studies::leakage::{LeakageConfig, LeakageStudy};
@@ -312,6 +314,23 @@ fn committed_collide_accuracy_plots_are_current() -> anyhow::Result<()> {
             name.to_string_lossy()
         );
     }
+    Ok(())
+}
+
+/// The committed one-step study against moving bodies is what `cargo xtask
+/// moving-accuracy` gives now, within the stated tolerance, and the docs quote its table.
+#[test]
+fn committed_moving_accuracy_is_current() -> anyhow::Result<()> {
+    let read = |p: &str| std::fs::read_to_string(root().join(p));
+    let committed: MovingAccuracy = serde_json::from_str(&read("results/moving_accuracy.json")?)?;
+    let now = moving_accuracy::run(&MovingAccuracyConfig::default())?;
+    assert_close(&now, &committed, "cargo xtask moving-accuracy");
+    let md = read("results/moving_accuracy.md")?;
+    assert_eq!(md, committed.to_markdown(), "run `cargo xtask moving-accuracy`");
+    assert!(
+        read("docs/results.md")?.contains(md.trim_end()),
+        "run `cargo xtask moving-accuracy`"
+    );
     Ok(())
 }
 

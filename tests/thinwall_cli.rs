@@ -334,6 +334,7 @@ fn studies_run_by_name_from_one_list() -> anyhow::Result<()> {
             "table1",
             "sdf-accuracy",
             "collide-accuracy",
+            "moving-accuracy",
             "leakage",
             "cost-accuracy",
             "stability",

@@ -375,7 +375,7 @@ impl CollideAccuracy {
     }
 }
 
-fn fmt_h(x: Real) -> String {
+pub(crate) fn fmt_h(x: Real) -> String {
     if x == 0.0 {
         "0".into()
     } else if x < 1e-3 {
@@ -385,7 +385,7 @@ fn fmt_h(x: Real) -> String {
     }
 }
 
-fn fmt_fraction(x: Real) -> String {
+pub(crate) fn fmt_fraction(x: Real) -> String {
     if x == 0.0 {
         "0".into()
     } else {

@@ -15,6 +15,7 @@
 
 pub mod collide_accuracy;
 pub mod error;
+pub mod moving_accuracy;
 pub mod plot;
 pub mod reference;
 pub mod sdf_accuracy;

@@ -1,8 +1,10 @@
 //! Reference geometry written independently of `sdf-grid`'s fast paths: brute-force
-//! distances that the studies and tests check generated fields against, and small
-//! procedural meshes (a torus, a flat patch).
+//! distances that the studies and tests check generated fields against, small procedural
+//! meshes (a torus, a flat patch), and analytic reflections of straight paths off still
+//! and moving surfaces.
 
 use sdf_grid::TriMesh;
+use sdf_grid::math::na::UnitQuaternion;
 use sdf_grid::math::{Point, Real, Vector};
 
 /// Distance from `p` to the segment `a`-`b`.
@@ -281,4 +283,278 @@ fn na_center(a: &Point, b: &Point) -> Point {
 pub fn sorted_quantile(xs: &[Real], q: Real) -> Real {
     let i = ((xs.len() - 1) as Real * q).round() as usize;
     xs[i]
+}
+
+/// A body's screw motion over a step, written out from its definition for the analytic
+/// answers, independently of `collide_core::StepMotion`: at `s` seconds into the step the
+/// body's rotation is `Rot(angular s) rotation` and its pivot (a body point) is at
+/// `rotation pivot + translation + linear s` (world frame, metres, m/s, axis times rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScrewMotion {
+    /// The rotation at the step's start, body frame to world.
+    pub rotation: UnitQuaternion<Real>,
+    /// The translation at the step's start, metres.
+    pub translation: Vector,
+    /// The body point that moves in a straight line, metres (body frame).
+    pub pivot: Point,
+    /// The pivot's velocity, m/s (world).
+    pub linear: Vector,
+    /// The angular velocity, axis times rad/s (world).
+    pub angular: Vector,
+}
+
+impl ScrewMotion {
+    /// The rotation at `s` seconds.
+    pub fn rotation_at(&self, s: Real) -> UnitQuaternion<Real> {
+        UnitQuaternion::from_scaled_axis(self.angular * s) * self.rotation
+    }
+
+    /// The pivot's world position at `s` seconds, metres.
+    pub fn pivot_at(&self, s: Real) -> Point {
+        self.rotation * self.pivot + self.translation + self.linear * s
+    }
+
+    /// The world position of the body point `q` at `s` seconds, metres.
+    pub fn to_world(&self, q: &Point, s: Real) -> Point {
+        self.pivot_at(s) + self.rotation_at(s) * (q - self.pivot)
+    }
+
+    /// The body point at the world position `x` at `s` seconds, metres.
+    pub fn to_body(&self, x: &Point, s: Real) -> Point {
+        self.pivot
+            + self
+                .rotation_at(s)
+                .inverse_transform_vector(&(x - self.pivot_at(s)))
+    }
+
+    /// The velocity of the body's material point at world position `x` at `s` seconds, m/s.
+    pub fn point_velocity(&self, x: &Point, s: Real) -> Vector {
+        self.linear + self.angular.cross(&(x - self.pivot_at(s)))
+    }
+}
+
+/// One contact of a path against a moving body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingContact {
+    /// Seconds into the step.
+    pub time: Real,
+    /// Where the particle meets the surface, metres (world).
+    pub point: Point,
+}
+
+/// The analytic end of a straight world path against a moving body: world frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MovingPath {
+    /// End position, metres.
+    pub end: Point,
+    /// End velocity, m/s.
+    pub velocity: Vector,
+    /// The contacts on the way, in time order.
+    pub contacts: Vec<MovingContact>,
+}
+
+/// The end of a particle's step of `dt` seconds from `x` with velocity `v` (world) against
+/// `surface` (body frame) carried by a `motion` that does not turn: in the body's frame
+/// the path is the straight line along the relative velocity, which [`reflect_path`]
+/// reflects elastically off the surface; the result is carried back to the world at the
+/// step's end, with the body's velocity added to the reflected relative velocity. `None`
+/// if it needs more than `max_bounces` reflections.
+///
+/// # Panics
+/// When the motion turns: a broken invariant of the caller.
+pub fn reflect_translating(
+    surface: &impl AnalyticSurface,
+    motion: &ScrewMotion,
+    x: Point,
+    v: Vector,
+    dt: Real,
+    max_bounces: u32,
+) -> Option<MovingPath> {
+    assert!(
+        motion.angular == Vector::zeros(),
+        "a translating body does not turn"
+    );
+    let u = motion.rotation.inverse_transform_vector(&(v - motion.linear));
+    let speed = u.norm();
+    let q = motion.to_body(&x, 0.0);
+    if speed == 0.0 {
+        return Some(MovingPath {
+            end: motion.to_world(&q, dt),
+            velocity: v,
+            contacts: Vec::new(),
+        });
+    }
+    let (mut p, mut d, mut left) = (q, u / speed, speed * dt);
+    let mut contacts = Vec::new();
+    while let Some(s) = surface.cast(&p, &d, left) {
+        if contacts.len() == max_bounces as usize {
+            return None;
+        }
+        p += d * s;
+        left -= s;
+        let time = dt - left / speed;
+        contacts.push(MovingContact {
+            time,
+            point: motion.to_world(&p, time),
+        });
+        let n = surface.normal(&p);
+        d -= n * (2.0 * d.dot(&n));
+    }
+    Some(MovingPath {
+        end: motion.to_world(&(p + d * left), dt),
+        velocity: motion.rotation * (d * speed) + motion.linear,
+        contacts,
+    })
+}
+
+/// Most conservative advances of one contact search before the path is called grazing.
+const MAX_ADVANCES: usize = 100_000;
+
+/// How close to the plane a search calls a contact, metres.
+const CONTACT_GAP: Real = 1e-13;
+
+/// What a contact search found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Search {
+    /// The first contact, seconds into the step.
+    At(Real),
+    /// No contact before the step's end.
+    None,
+    /// Too close to grazing to settle.
+    Unresolved,
+}
+
+/// The end of a particle's step of `dt` seconds from `x` with velocity `v` (world) against
+/// the plane `plane` (body frame, free on its normal's side) of a body moving by `motion`,
+/// turning or not, reflected elastically (restitution 1, friction 0) on the velocity
+/// relative to the surface at each contact; `None` if it needs more than `max_bounces`
+/// reflections or a contact cannot be settled (a path grazing the plane).
+///
+/// Each contact is the first root of the particle's signed distance from the plane,
+/// `g(t) = (x(t) - P(t)) . N(t)`, a trigonometric function of time. A particle at rest
+/// against a plane turning about a fixed axis parallel to it meets it when
+/// `a cos(wt) + b sin(wt) = k`, solved in closed form ([`turning_plane_contact_at_rest`]);
+/// otherwise the root is found by conservative advancement: from `g`, its derivative (the
+/// normal velocity relative to the surface) and the bound `|g''| <= |w| (2 |r| + |w|
+/// |x - c|)`, each advance is the longest that provably cannot pass a root.
+pub fn reflect_off_moving_plane(
+    plane: &PlaneSurface,
+    motion: &ScrewMotion,
+    x: Point,
+    v: Vector,
+    dt: Real,
+    max_bounces: u32,
+) -> Option<MovingPath> {
+    let (mut x, mut v, mut s) = (x, v, 0.0);
+    let mut contacts = Vec::new();
+    loop {
+        let search = if contacts.is_empty() && v == Vector::zeros() {
+            match turning_plane_contact_at_rest(plane, motion, &x, dt) {
+                Some(found) => found.map_or(Search::None, Search::At),
+                None => advance(plane, motion, &x, &v, s, dt, false),
+            }
+        } else {
+            advance(plane, motion, &x, &v, s, dt, !contacts.is_empty())
+        };
+        let tc = match search {
+            Search::At(t) => t,
+            Search::None => break,
+            Search::Unresolved => return None,
+        };
+        if contacts.len() == max_bounces as usize {
+            return None;
+        }
+        x += v * (tc - s);
+        s = tc;
+        let n = motion.rotation_at(s) * plane.normal;
+        let relative = v - motion.point_velocity(&x, s);
+        v -= n * (2.0 * relative.dot(&n));
+        contacts.push(MovingContact { time: s, point: x });
+    }
+    Some(MovingPath {
+        end: x + v * (dt - s),
+        velocity: v,
+        contacts,
+    })
+}
+
+/// The time (seconds) a particle at rest at `x` (world) first meets `plane` (body frame)
+/// within `dt` seconds, from the trigonometric equation `a cos(wt) + b sin(wt) = k`:
+/// `Some(None)` when it is not met, and `None` when the equation does not apply (the body
+/// translates, does not turn, or turns about an axis that is not parallel to the plane,
+/// or the particle is not on the plane's free side).
+pub fn turning_plane_contact_at_rest(
+    plane: &PlaneSurface,
+    motion: &ScrewMotion,
+    x: &Point,
+    dt: Real,
+) -> Option<Option<Real>> {
+    let w = motion.angular.norm();
+    let n0 = motion.rotation * plane.normal;
+    if motion.linear != Vector::zeros() || w == 0.0 || (motion.angular / w).dot(&n0).abs() > 1e-12 {
+        return None;
+    }
+    // With the axis a = w / |w| normal to n0, N(t) = n0 cos(wt) + (a x n0) sin(wt), and
+    // the particle's distance from the plane is d . N(t) - k.
+    let d = x - motion.pivot_at(0.0);
+    let k = (plane.point - motion.pivot).dot(&plane.normal);
+    let (a, b) = (d.dot(&n0), d.dot(&(motion.angular / w).cross(&n0)));
+    let rho = a.hypot(b);
+    if a <= k {
+        // On the plane or behind it already: not a contact to come.
+        return None;
+    }
+    if k <= -rho {
+        // The plane turns past the particle without reaching it.
+        return Some(None);
+    }
+    // g > 0 while |wt - phi| < alpha: the particle is met when wt = phi + alpha.
+    let time = (b.atan2(a) + (k / rho).acos()) / w;
+    Some((time <= dt).then_some(time))
+}
+
+/// The first contact of the straight world path `x + v (t - s)`, `t` in `(s, dt]`, with
+/// `plane` (body frame) of a body moving by `motion`, by conservative advancement. A path
+/// that `just_left` the plane at `s` starts at its surface, moving away.
+fn advance(
+    plane: &PlaneSurface,
+    motion: &ScrewMotion,
+    x: &Point,
+    v: &Vector,
+    s: Real,
+    dt: Real,
+    just_left: bool,
+) -> Search {
+    let r = (v - motion.linear).norm();
+    let w = motion.angular.norm();
+    let bound = w * (2.0 * r + w * ((x - motion.pivot_at(s)).norm() + r * (dt - s)));
+    let mut a = s;
+    let mut skip = just_left;
+    for _ in 0..MAX_ADVANCES {
+        let xa = x + v * (a - s);
+        let g = (motion.to_body(&xa, a) - plane.point).dot(&plane.normal);
+        if g <= CONTACT_GAP && !skip {
+            return Search::At(a);
+        }
+        skip = false;
+        let g = g.max(0.0);
+        let slope = (v - motion.point_velocity(&xa, a)).dot(&(motion.rotation_at(a) * plane.normal));
+        // The longest advance over which g(a) + slope t - bound t^2 / 2 stays positive.
+        let step = if bound == 0.0 {
+            if slope >= 0.0 {
+                return Search::None;
+            }
+            g / -slope
+        } else {
+            (slope + (slope * slope + 2.0 * bound * g).sqrt()) / bound
+        };
+        if step.is_nan() || step <= 0.0 {
+            return Search::At(a);
+        }
+        a += step;
+        if a > dt {
+            return Search::None;
+        }
+    }
+    Search::Unresolved
 }

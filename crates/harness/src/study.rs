@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::studies::cost_accuracy::{self, CostAccuracyConfig, CostAccuracyStudy};
 use crate::studies::leakage::{self, LeakageConfig, LeakageStudy};
 use crate::studies::stability_modes::{self, StabilityModesConfig, StabilityModesStudy};
-use crate::{collide_accuracy, sdf_accuracy, stability, table1};
+use crate::{collide_accuracy, moving_accuracy, sdf_accuracy, stability, table1};
 
 /// What a study may need from where it is run.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -136,7 +136,7 @@ const fn entry<S: Study>(
 
 /// Every study, in the order `cargo xtask studies` runs them (Table 1 and the SDF
 /// accuracy study first; `cargo xtask studies` runs those from `collide-accuracy` on).
-pub static STUDIES: [StudyEntry; 7] = [
+pub static STUDIES: [StudyEntry; 8] = [
     entry::<table1::Table1>(
         "table1",
         "table1",
@@ -154,6 +154,12 @@ pub static STUDIES: [StudyEntry; 7] = [
         "collide_accuracy",
         "docs/results.md",
         "error against time step per shape and collision mode",
+    ),
+    entry::<moving_accuracy::MovingAccuracy>(
+        "moving-accuracy",
+        "moving_accuracy",
+        "docs/results.md",
+        "error against time step per moving body and collision mode",
     ),
     entry::<LeakageStudy>(
         "leakage",
@@ -227,6 +233,11 @@ study!(
     collide_accuracy::run,
     plots
 );
+study!(
+    moving_accuracy::MovingAccuracy,
+    moving_accuracy::MovingAccuracyConfig,
+    moving_accuracy::run
+);
 study!(LeakageStudy, LeakageConfig, leakage::run, plots);
 study!(CostAccuracyStudy, CostAccuracyConfig, cost_accuracy::run, plots);
 study!(
@@ -272,6 +283,7 @@ macro_rules! quick {
 quick!(
     sdf_accuracy::SdfAccuracyConfig,
     collide_accuracy::CollideAccuracyConfig,
+    moving_accuracy::MovingAccuracyConfig,
     stability::StabilityConfig,
     StabilityModesConfig
 );
