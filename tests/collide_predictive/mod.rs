@@ -1,9 +1,10 @@
-//! The predictive modes: Table 1, accuracy against analytic reflections, invariants over
-//! random trajectories, and pass behaviour.
+//! The predictive modes: Table 1, accuracy against analytic reflections (still and moving
+//! bodies), invariants over random trajectories, and pass behaviour.
 
 mod accuracy;
 mod behaviour;
 mod common;
 mod invariants;
 mod moving;
+mod moving_accuracy;
 mod table1;
