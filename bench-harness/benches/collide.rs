@@ -1,10 +1,11 @@
 //! Collision pass throughput per mode: 1M particles against a sphere on a 128³ grid, in
-//! three mixes (all far from the body, 10% approaching it, all approaching it).
+//! three mixes (all far from the body, 10% approaching it, all approaching it), with the
+//! sphere still, translating, or turning about an axis through its centre.
 
 use std::hint::black_box;
 
 use collide_core::math::{Point, Real, Vector};
-use collide_core::{Body, CollisionMode, Particles};
+use collide_core::{Body, CollisionMode, Particles, Pose, StepMotion};
 use collide_penetration::Penetration;
 use collide_predictive::{Predictive, Variant};
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -20,8 +21,11 @@ const PARTICLES: usize = 1_000_000;
 const RADIUS: Real = 0.75;
 /// Distance a particle covers in one step, in cells.
 const STEP_CELLS: Real = 2.0;
-/// Time step, seconds (speed 1 m/s).
+/// Time step, seconds.
 const DT: Real = 0.01;
+/// Distance a moving body's surface covers in one step, in cells: the translating
+/// sphere's centre, or the turning sphere's equator.
+const BODY_STEP_CELLS: Real = 1.0;
 
 fn grid() -> SdfGrid {
     let sphere = Shape::Sphere {
@@ -65,9 +69,27 @@ fn batch(grid: &SdfGrid, approaching_in_10: usize) -> (Vec<Point>, Vec<Vector>) 
     )
 }
 
+/// The sphere's motions over the step, by name: still, translating along a diagonal, and
+/// turning about a tilted axis through its centre; a moving surface covers
+/// [`BODY_STEP_CELLS`] at most.
+fn motions(grid: &SdfGrid) -> [(&'static str, Option<StepMotion>); 3] {
+    let speed = BODY_STEP_CELLS * grid.cell_size() / DT;
+    let motion = |linear: Vector, angular: Vector| {
+        StepMotion::new(Pose::identity(), Point::origin(), linear, angular).expect("motion")
+    };
+    let axis = Vector::new(1.0, 2.0, 2.0) / 3.0;
+    [
+        ("", None),
+        ("-translating", Some(motion(axis * speed, Vector::zeros()))),
+        (
+            "-rotating",
+            Some(motion(Vector::zeros(), axis * (speed / RADIUS))),
+        ),
+    ]
+}
+
 fn passes(c: &mut Criterion) {
     let grid = grid();
-    let body = Body::new(&grid);
     let modes: [(&str, Box<dyn CollisionMode>); 3] = [
         ("penetration", Box::new(Penetration::default())),
         ("predictive-paper", Box::new(Predictive::variant(Variant::Paper))),
@@ -78,19 +100,37 @@ fn passes(c: &mut Criterion) {
     group.sample_size(20);
     for (mix, approaching) in [("far", 0), ("10pc_approaching", 1), ("all_approaching", 10)] {
         let (p0, v0) = batch(&grid, approaching);
-        for (name, mode) in &modes {
-            group.bench_with_input(BenchmarkId::new(*name, mix), &(), |b, _| {
-                b.iter_batched(
-                    || (p0.clone(), v0.clone()),
-                    |(mut p, mut v)| {
-                        let r = mode
-                            .resolve(&body, Particles::new(&mut p, &mut v), DT)
-                            .expect("pass");
-                        black_box((r, p, v))
-                    },
-                    BatchSize::LargeInput,
-                );
-            });
+        for (motion_name, motion) in motions(&grid) {
+            let body = match motion {
+                Some(m) => Body::new(&grid).with_motion(m),
+                None => Body::new(&grid),
+            };
+            for (name, mode) in &modes {
+                if approaching == 0 {
+                    // Far particles are culled whether the body moves or not.
+                    let (mut p, mut v) = (p0.clone(), v0.clone());
+                    let r = mode
+                        .resolve(&body, Particles::new(&mut p, &mut v), DT)
+                        .expect("pass");
+                    assert_eq!(
+                        r.culled, PARTICLES,
+                        "{name}{motion_name}: far particles not culled"
+                    );
+                }
+                let id = BenchmarkId::new(format!("{name}{motion_name}"), mix);
+                group.bench_with_input(id, &(), |b, _| {
+                    b.iter_batched(
+                        || (p0.clone(), v0.clone()),
+                        |(mut p, mut v)| {
+                            let r = mode
+                                .resolve(&body, Particles::new(&mut p, &mut v), DT)
+                                .expect("pass");
+                            black_box((r, p, v))
+                        },
+                        BatchSize::LargeInput,
+                    );
+                });
+            }
         }
         // The floor: read and write every position and velocity once.
         group.bench_with_input(BenchmarkId::new("free_move", mix), &(), |b, _| {
