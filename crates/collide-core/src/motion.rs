@@ -207,11 +207,6 @@ impl StepMotion {
     pub fn point_velocity(&self, x: &Point, s: Real) -> Vector {
         self.linear_velocity + self.angular_velocity.cross(&(x - self.pivot_at(s)))
     }
-
-    /// The fastest any body point within `radius` metres of the pivot moves, m/s.
-    pub fn surface_speed_within(&self, radius: Real) -> Real {
-        self.linear_velocity.norm() + self.angular_velocity.norm() * radius
-    }
 }
 
 /// A body's pose as a function of time: the map from the body as generated to the world
