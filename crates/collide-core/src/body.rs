@@ -58,6 +58,7 @@ impl<'g> Body<'g> {
     }
 
     /// The body's motion over the step, `None` for a still body.
+    #[inline]
     pub fn motion(&self) -> Option<&StepMotion> {
         self.motion.as_ref()
     }

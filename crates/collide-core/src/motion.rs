@@ -13,7 +13,7 @@
 //! a rotating body ([`RelativePath`]); the modes walk it as straight chords, as many as
 //! [`RelativePath::pieces`] proves enough for a stated tolerance.
 
-use sdf_grid::math::na::UnitQuaternion;
+use sdf_grid::math::na::{Matrix3, UnitQuaternion};
 use sdf_grid::math::{Point, Real, Vector};
 
 use crate::error::{CollideError, Result};
@@ -92,6 +92,11 @@ pub struct StepMotion {
     pivot_start: Point,
     linear_velocity: Vector,
     angular_velocity: Vector,
+    // Derived once, because every particle of a pass maps its path with them: the start
+    // rotation's inverse as a matrix, and the rotation's unit axis and speed (rad/s).
+    start_inverse: Matrix3<Real>,
+    axis: Vector,
+    angular_speed: Real,
 }
 
 impl StepMotion {
@@ -120,12 +125,21 @@ impl StepMotion {
                 "the rotation quaternion has norm {norm}, not 1"
             )));
         }
+        let angular_speed = angular_velocity.norm();
+        let axis = if angular_speed > 0.0 {
+            angular_velocity / angular_speed
+        } else {
+            Vector::zeros()
+        };
         Ok(Self {
             start,
             pivot,
             pivot_start: start.to_world(&pivot),
             linear_velocity,
             angular_velocity,
+            start_inverse: start.rotation.inverse().to_rotation_matrix().into_inner(),
+            axis,
+            angular_speed,
         })
     }
 
@@ -171,8 +185,36 @@ impl StepMotion {
 
     /// Whether the body turns during the step. A body that only translates sees every
     /// particle's path as a straight line in its frame.
+    #[inline]
     pub fn is_rotating(&self) -> bool {
-        self.angular_velocity != Vector::zeros()
+        self.angular_speed > 0.0
+    }
+
+    /// The world vector `u` turned back by the rotation of the first `s` seconds:
+    /// `Rot(-angular_velocity s) u`, by Rodrigues' formula about the unit axis.
+    #[inline]
+    fn unturn(&self, u: &Vector, s: Real) -> Vector {
+        if self.angular_speed == 0.0 || s == 0.0 {
+            *u
+        } else {
+            self.turn_back(u, s)
+        }
+    }
+
+    // Out of line: the pass's cull inlines `unturn` at the step's start, where it is the
+    // identity, and should not carry the trigonometry with it.
+    #[inline(never)]
+    fn turn_back(&self, u: &Vector, s: Real) -> Vector {
+        let (sin, cos) = (-self.angular_speed * s).sin_cos();
+        let n = &self.axis;
+        u * cos + n.cross(u) * sin + n * (n.dot(u) * (1.0 - cos))
+    }
+
+    /// The body-frame image of the world vector `u` relative to the pivot at `s` seconds
+    /// into the step: `R(s)^T u`.
+    #[inline]
+    fn body_vector(&self, u: &Vector, s: Real) -> Vector {
+        self.start_inverse * self.unturn(u, s)
     }
 
     /// The world position of the pivot at `s` seconds into the step, metres.
@@ -265,6 +307,7 @@ pub struct RelativePath<'m> {
 impl<'m> RelativePath<'m> {
     /// The path of a particle at `start` with `velocity` from `time` seconds into the step,
     /// for `duration` seconds.
+    #[inline]
     pub fn new(motion: &'m StepMotion, start: &Point, velocity: &Vector, time: Real, duration: Real) -> Self {
         Self {
             motion,
@@ -284,11 +327,18 @@ impl<'m> RelativePath<'m> {
     #[inline]
     pub fn at(&self, s: Real) -> Point {
         let u = self.offset + self.relative_velocity * s;
-        Point::from(
-            self.motion
-                .rotation_at(self.time + s)
-                .inverse_transform_vector(&u)
-                + self.motion.pivot.coords,
+        Point::from(self.motion.body_vector(&u, self.time + s) + self.motion.pivot.coords)
+    }
+
+    /// The path's velocity in the body's frame at `s` seconds along it, m/s:
+    /// `R^T (r - w x (d + r s))`.
+    #[inline]
+    pub fn velocity_at(&self, s: Real) -> Vector {
+        let u = self.offset + self.relative_velocity * s;
+        let m = self.motion;
+        m.body_vector(
+            &(self.relative_velocity - m.angular_velocity.cross(&u)),
+            self.time + s,
         )
     }
 
@@ -296,10 +346,7 @@ impl<'m> RelativePath<'m> {
     /// straight line `at(0) + s * straight_velocity()`.
     #[inline]
     pub fn straight_velocity(&self) -> Vector {
-        self.motion
-            .start
-            .rotation
-            .inverse_transform_vector(&self.relative_velocity)
+        self.motion.start_inverse * self.relative_velocity
     }
 
     /// A bound on the path's length in the body's frame, metres:
@@ -307,15 +354,38 @@ impl<'m> RelativePath<'m> {
     /// `|r - w x (d + r s)|`.
     pub fn length_bound(&self) -> Real {
         let r = self.relative_velocity.norm();
-        let w = self.motion.angular_velocity.norm();
+        let w = self.motion.angular_speed;
         self.duration * (r + w * (self.offset.norm() + r * self.duration))
+    }
+
+    /// A bound on the path's speed in the body's frame over its duration, m/s:
+    /// `|r| + |w| (|d| + |r| duration)`.
+    pub fn speed_bound(&self) -> Real {
+        let r = self.relative_velocity.norm();
+        r + self.motion.angular_speed * (self.offset.norm() + r * self.duration)
+    }
+
+    /// An upper bound on the square of [`RelativePath::length_bound`] without square
+    /// roots, m^2: `(a^2 + b^2)(|r|^2 + |d|^2)` with `a = duration (1 + |w| duration)`
+    /// and `b = |w| duration` (Cauchy-Schwarz on `a |r| + b |d|`). For a body that does
+    /// not turn it is the square itself, `duration^2 |r|^2`.
+    #[inline]
+    pub fn length_bound_squared_upper(&self) -> Real {
+        let r2 = self.relative_velocity.norm_squared();
+        let w = self.motion.angular_speed;
+        if w == 0.0 {
+            return self.duration * self.duration * r2;
+        }
+        let b = w * self.duration;
+        let a = self.duration + b * self.duration;
+        (a * a + b * b) * (r2 + self.offset.norm_squared())
     }
 
     /// A bound on the path's curvature term `|q''|`, m/s^2: `|w| (2 |r| + |w| (|d| + |r|
     /// duration))`, from `q'' = R^T (w x (w x u) - 2 w x r)` with `u = d + r s`.
     pub fn acceleration_bound(&self) -> Real {
         let r = self.relative_velocity.norm();
-        let w = self.motion.angular_velocity.norm();
+        let w = self.motion.angular_speed;
         w * (2.0 * r + w * (self.offset.norm() + r * self.duration))
     }
 
@@ -450,6 +520,49 @@ mod tests {
             }
             assert!(worst <= tol * (1.0 + 1e-9), "{worst} with {n} pieces");
             assert!(length <= path.length_bound() * (1.0 + 1e-9) + 1e-15);
+        }
+    }
+
+    #[test]
+    fn path_velocity_and_squared_bound() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        for _ in 0..300 {
+            let rotating = rng.random_bool(0.8);
+            let w = if rotating {
+                random_vector(&mut rng, 8.0)
+            } else {
+                Vector::zeros()
+            };
+            let m = StepMotion::new(
+                Pose::new(
+                    rotation_vector(&random_vector(&mut rng, 2.0)),
+                    random_vector(&mut rng, 1.0),
+                ),
+                Point::from(random_vector(&mut rng, 1.0)),
+                random_vector(&mut rng, 2.0),
+                w,
+            )
+            .unwrap();
+            let p = Point::from(random_vector(&mut rng, 1.0));
+            let v = random_vector(&mut rng, 4.0);
+            let (t0, dt) = (rng.random_range(0.0..0.05), rng.random_range(0.001..0.2));
+            let path = RelativePath::new(&m, &p, &v, t0, dt);
+            let e = 1e-6;
+            for s in [e, 0.5 * dt, dt - e] {
+                let numeric = (path.at(s + e) - path.at(s - e)) / (2.0 * e);
+                let exact = path.velocity_at(s);
+                assert!(
+                    (numeric - exact).norm() <= 1e-6 * (1.0 + exact.norm()),
+                    "{numeric} vs {exact}"
+                );
+                assert!(exact.norm() <= path.speed_bound() * (1.0 + 1e-12));
+            }
+            let l = path.length_bound();
+            let upper = path.length_bound_squared_upper();
+            assert!(upper >= l * l * (1.0 - 1e-12), "{upper} below {}", l * l);
+            if !rotating {
+                assert!((upper - l * l).abs() <= 1e-12 * upper);
+            }
         }
     }
 

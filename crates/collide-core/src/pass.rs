@@ -439,18 +439,27 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
         return 0;
     }
     let path = RelativePath::new(motion, p, v, 0.0, dt);
-    let reach = path.length_bound();
     let q = path.at(0.0);
-    if !(reach.is_finite() && q.coords.iter().all(|c| c.is_finite())) {
+    // The path relative to the body is no longer than its length bound, so a clearance
+    // above the field's Lipschitz constant times it cannot be closed this step. The
+    // bound's square-root-free upper bound settles most far particles; the bound itself
+    // only those it leaves (against a turning body).
+    let factor = ctx.lipschitz * (1.0 + 1e-9);
+    let reach2 = path.length_bound_squared_upper() * (factor * factor);
+    // The squared bound overflows before the bound does; only a bound that is itself
+    // infinite marks a particle that cannot be followed.
+    if !(q.coords.iter().all(|c| c.is_finite()) && (reach2.is_finite() || path.length_bound().is_finite())) {
         report.skipped_non_finite += 1;
         return 0;
     }
     report.tested += 1;
-    // The path relative to the body is no longer than `reach`, so a clearance above the
-    // field's Lipschitz constant times it cannot be closed this step.
-    let reach = reach * ctx.lipschitz * (1.0 + 1e-9);
     let slack = 1e-12 * ctx.cell_size;
-    if cull && ctx.grid.lower_bound(&q) - t - slack > reach {
+    let exact = motion.is_rotating() || !reach2.is_finite();
+    let beyond = |clearance: Real| {
+        clearance > 0.0
+            && (clearance * clearance > reach2 || (exact && clearance > path.length_bound() * factor))
+    };
+    if cull && beyond(ctx.grid.lower_bound(&q) - t - slack) {
         *p += *v * dt;
         report.culled += 1;
         return 0;
@@ -459,7 +468,7 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
     if phi < t {
         report.started_inside += 1;
     }
-    if cull && phi - t - slack > reach {
+    if cull && beyond(phi - t - slack) {
         *p += *v * dt;
         report.culled += 1;
         return 0;
