@@ -330,12 +330,15 @@ fn polish(
 
 /// One particle against a turning body, exact variant: the path relative to the body is
 /// a curve, walked as chords that [`RelativePath::pieces`] proves within
-/// `opts.curve_tolerance` cell sizes of it, each chord by the exact time of impact. At a
-/// contact the velocity relative to the body's surface there is reflected with the
-/// body's restitution and friction, the surface velocity added back, and the rest of the
-/// step walked again from the contact (so the chords follow the new path). Chord ends lie
-/// on the true path, so the end point is exact; between them the path is within the
-/// tolerance of the chords the walk checked.
+/// `opts.curve_tolerance` cell sizes of it, each chord by the exact time of impact. A
+/// piece of the curve whose end clearances exceed what the curve can travel over it is
+/// clear without a walk. A contact found on a chord is moved onto the curve itself by
+/// Newton's method ([`refine_on_curve`]). At a contact the velocity relative to the
+/// body's surface there is reflected with the body's restitution and friction, the
+/// surface velocity added back, and the rest of the step walked again from the contact
+/// (so the chords follow the new path). Chord ends lie on the true path, so the end point
+/// is exact; between them the path is within the tolerance of the chords the walk
+/// checked.
 ///
 /// `position` and `velocity` are the world start state; `phi0 = phi(path.at(0))`.
 pub(crate) fn resolve_curved(
@@ -351,6 +354,9 @@ pub(crate) fn resolve_curved(
     let h = ctx.cell_size;
     let margin = opts.contact_margin * h;
     let tolerance = opts.curve_tolerance * h;
+    let lipschitz = ctx.lipschitz * (1.0 + 1e-9);
+    // Rounding in the distances read, as the pass's cull allows for.
+    let slack = 1e-12 * h;
     let smooth = ctx.body.kind() == BodyKind::Solid;
     let dt = ctx.dt;
     let mut out = ParticleOutcome::default();
@@ -374,28 +380,73 @@ pub(crate) fn resolve_curved(
         let remaining = dt - s;
         let path = RelativePath::new(motion, &x, &v, s, remaining);
         let n = path.pieces(tolerance);
-        let mut a = q;
+        // How fast the clearance can fall along the curve, metres per second.
+        let closing = lipschitz * path.speed_bound();
+        // Until when the curve is proven above the level by the last distance read on it.
+        let clear_after = |time: Real, phi: Real| {
+            let gap = phi - level - slack;
+            if gap > 0.0 && closing > 0.0 {
+                time + gap / closing
+            } else if gap > 0.0 {
+                Real::INFINITY
+            } else {
+                time
+            }
+        };
+        // The last distance read on the curve (time, metres), and until when it proves the
+        // curve clear.
+        let mut known = (0.0, phi);
+        let mut clear_until = clear_after(0.0, phi);
+        // The chord's start, where it has been computed, and a lower bound on the
+        // distance there.
+        let mut a = Some(q);
         let mut a_time = 0.0;
+        let mut phi_a = phi;
         let mut hit = None;
         for k in 1..=n {
             let b_time = remaining * (k as Real / n as Real);
+            if b_time <= clear_until {
+                // Proven clear from the last distance read: no point of it is needed.
+                phi_a = known.1 - closing * (b_time - known.0);
+                (a, a_time) = (None, b_time);
+                continue;
+            }
             let b = path.at(b_time);
+            let phi_b = grid.distance(&b);
             let span = b_time - a_time;
-            let u = (b - a) / span;
-            if let Some(found) = first_hit(
-                grid,
-                &a,
-                &u,
-                u.norm(),
-                span,
-                level,
-                0.0,
-                [phi, Real::NEG_INFINITY],
-            ) {
-                hit = Some((a + u * found.time, u, a_time + found.time));
+            // Every point of the curve between the chord's ends is within arc length `l`
+            // of one and `closing span / lipschitz - l` of the other, and within the
+            // tolerance of a chord point within `l'` of one and `|b - a| - l'` of the
+            // other: the piece is clear when the two clearances together exceed either
+            // fall.
+            let sum = (phi_a - level) + (phi_b - level) - 2.0 * slack;
+            let mut clear = sum > closing * span;
+            let start = a.unwrap_or_else(|| path.at(a_time));
+            if !clear {
+                clear = sum > lipschitz * ((b - start).norm() + 2.0 * tolerance);
+            }
+            if clear {
+                (a, a_time, phi_a, known) = (Some(b), b_time, phi_b, (b_time, phi_b));
+                clear_until = clear_after(b_time, phi_b);
+                continue;
+            }
+            let u = (b - start) / span;
+            if let Some(found) = first_hit(grid, &start, &u, u.norm(), span, level, 0.0, [phi_a, phi_b]) {
+                let guess = a_time + found.time;
+                // Forward, the curve may run on for at most half the level's depth before
+                // its own contact, so nothing it meets there can be crossed; backward,
+                // the chord was clear and the curve within the tolerance of it.
+                let ahead = span.min(0.5 * level / closing);
+                let window = (a_time, (guess + ahead).min(remaining));
+                hit = Some(refine_on_curve(grid, &path, level, guess, window, h).unwrap_or((
+                    start + u * found.time,
+                    u,
+                    guess,
+                )));
                 break;
             }
-            (a, a_time, phi) = (b, b_time, Real::NEG_INFINITY);
+            (a, a_time, phi_a, known) = (Some(b), b_time, phi_b, (b_time, phi_b));
+            clear_until = clear_after(b_time, phi_b);
         }
         let Some((contact, u, t_hit)) = hit else {
             // The free path's end, in the world: the expression a path without contact
@@ -419,16 +470,17 @@ pub(crate) fn resolve_curved(
         let world_normal = pose.rotation * normal;
         v = contact_response(&(v - surface), &world_normal, ctx.restitution, ctx.friction) + surface;
         q = contact + normal * margin;
+        phi = Real::NEG_INFINITY;
         for _ in 0..4 {
             let d = grid.distance(&q);
             if d >= level {
+                phi = d;
                 break;
             }
             q += normal * (level - d + margin);
         }
         x = pose.to_world(&q);
         s = at;
-        phi = Real::NEG_INFINITY;
         out.contacts += 1;
     }
     *position = x;
@@ -437,4 +489,44 @@ pub(crate) fn resolve_curved(
         out.residual_penetration = ctx.penetration_at(&motion.pose_at(dt).to_body(&x));
     }
     out
+}
+
+/// The contact of a curved path with the level set near a contact found on one of its
+/// chords: Newton's method on `phi(path(s)) - level` from `guess` (seconds along the
+/// path), kept in `window`. Returns the contact (body frame), the path's velocity there
+/// and its time; `None` where the path does not approach the level set there (it passes
+/// the chord's contact without touching, or grazes it too flatly to settle), and the
+/// caller keeps the chord's contact, which lies within the chord tolerance of the curve.
+///
+/// A chord within the tolerance `e` of the curve meets the level set at most `e` from it,
+/// but at a flat incidence of cosine `c` up to about `e / c` from the curve's own contact
+/// along the path; on a turning body the response taken there turns with it.
+fn refine_on_curve(
+    grid: &SdfGrid,
+    path: &RelativePath<'_>,
+    level: Real,
+    guess: Real,
+    window: (Real, Real),
+    h: Real,
+) -> Option<(Point, Vector, Real)> {
+    let mut s = guess;
+    for _ in 0..8 {
+        let q = path.at(s);
+        let u = path.velocity_at(s);
+        let jet = grid.distance_and_gradient(&q);
+        let slope = jet.gradient.dot(&u);
+        // A NaN slope fails this test too.
+        if slope.is_nan() || slope >= 0.0 {
+            return None;
+        }
+        let ds = -(jet.distance - level) / slope;
+        s += ds;
+        if !(s >= window.0 && s <= window.1) {
+            return None;
+        }
+        if (ds * u.norm()).abs() <= 1e-9 * h {
+            return Some((path.at(s), path.velocity_at(s), s));
+        }
+    }
+    None
 }

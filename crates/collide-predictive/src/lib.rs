@@ -63,13 +63,17 @@
 //! splits it into the chords that [`RelativePath::pieces`]
 //! proves within [`PredictiveOptions::curve_tolerance`] of it (default `1e-3 h`, far below
 //! any shell's thickness, which is at least `0.87 h`) and walks each with the exact time of
-//! impact; a contact's normal is rotated to the world, the velocity relative to the surface
-//! point, `v - (v_b + w x (x - c))`, is reflected with restitution and friction, the
-//! surface velocity is added back, and the rest of the step is walked again from the
-//! contact. Chord ends lie on the true path, so a free particle ends exactly where it
-//! would, and no point the walk accepts lies across a shell; the contact itself is within
-//! the tolerance of the true one. On a turning solid the contact is the trilinear one (no
-//! polish), whose offset from a curved surface is at most `h^2 / (4 r)`. The paper
+//! impact, except a piece whose end clearances exceed what the curve can travel over it
+//! (clear without a walk). A contact found on a chord is moved onto the curve itself by
+//! Newton's method on `phi(q(s)) - thickness`, at most half the thickness further along
+//! (so nothing met on the way can be crossed); where the curve does not settle there the
+//! chord's contact, within the tolerance of the curve, is kept. A contact's normal is
+//! rotated to the world, the velocity relative to the surface point,
+//! `v - (v_b + w x (x - c))`, is reflected with restitution and friction, the surface
+//! velocity is added back, and the rest of the step is walked again from the contact.
+//! Chord ends lie on the true path, so a free particle ends exactly where it would, and no
+//! point the walk accepts lies across a shell. On a turning solid the contact is the
+//! trilinear one (no polish), whose offset from a curved surface is at most `h^2 / (4 r)`. The paper
 //! variant resolves the single chord from the particle's start to its end relative to the
 //! body (its method on the linearised relative motion).
 //!

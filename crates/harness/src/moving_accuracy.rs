@@ -813,12 +813,9 @@ mod tests {
                 assert!(row.median_error_h <= 0.03, "median above 0.03 h: {row:?}");
                 assert!(row.p99_error_h <= 0.25, "p99 above 0.25 h: {row:?}");
             } else if row.case.is_rotating() {
-                // A contact within the chord tolerance of the true one, at an incidence no
-                // flatter than the draw allows, on a plane that turns on after it.
-                let bound = c.curve_tolerance * (2.0 + 2.0 * row.turn / MIN_INCIDENCE_COSINE);
-                assert!(row.median_error_h <= 2.0 * c.curve_tolerance, "{row:?}");
-                assert!(row.p99_error_h <= bound, "beyond the chord error: {row:?}");
-                assert!(row.max_error_h <= bound || row.stopped > 0, "{row:?}");
+                // Contacts are refined onto the curved path.
+                assert!(row.max_error_h <= c.curve_tolerance, "{row:?}");
+                assert_eq!(row.stopped, 0, "{row:?}");
             } else {
                 assert!(row.max_error_m <= 1e-9, "off by more than 1e-9 m: {row:?}");
                 assert_eq!(row.mode_contacts, row.analytic_contacts, "{row:?}");
