@@ -7,7 +7,7 @@
 //! most one frame interval, and the resumed run is bitwise the run that was not killed.
 //!
 //! A scene with moving bodies also gets, for each, its surface once in the body's own
-//! frame, `body_NAME.obj` ([`crate::surface`]; `NAME` with every character but letters,
+//! frame, `body_NAME.obj` and `body_NAME.vtk` ([`crate::surface`]; `NAME` with every character but letters,
 //! digits, `-` and `_` replaced by `_`), and `bodies.jsonl`: one line per frame and
 //! moving body, `{"frame": N, "time": t, "body": "NAME", "translation": [x, y, z],
 //! "rotation": [w, x, y, z]}`, the map `X = R x + T` (metres, unit quaternion) from the
@@ -121,7 +121,8 @@ fn bodies_jsonl(moving: &[Moving], times: &[Real]) -> String {
     text
 }
 
-/// Writes each moving body's surface, in its own frame, as `body_NAME.obj`.
+/// Writes each moving body's surface, in its own frame, as `body_NAME.obj` and
+/// `body_NAME.vtk`.
 fn write_surfaces(out: &Path, scene: &LoadedScene, moving: &[Moving]) -> Result<()> {
     for m in moving {
         let body = &scene.bodies[m.index];
@@ -131,6 +132,7 @@ fn write_surfaces(out: &Path, scene: &LoadedScene, moving: &[Moving]) -> Result<
             m.name
         );
         surface.write_obj(&out.join(&m.surface_file), &header)?;
+        surface.write_vtk(&out.join(m.surface_file.replace(".obj", ".vtk")), &header)?;
     }
     Ok(())
 }
@@ -486,7 +488,7 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
             let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
             [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
                 || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
-                || (name.starts_with("body_") && name.ends_with(".obj"))
+                || (name.starts_with("body_") && (name.ends_with(".obj") || name.ends_with(".vtk")))
         })
         .collect();
     if ours.is_empty() {
@@ -773,6 +775,17 @@ mod tests {
         }
         let obj = std::fs::read_to_string(dir.join("body_slider_1.obj")).unwrap();
         assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 12);
+        // The same surface for ParaView, read back by the VTK reader.
+        let vtk = vtkio::Vtk::import(dir.join("body_slider_1.vtk")).unwrap();
+        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+            panic!("not poly data");
+        };
+        let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+            panic!("not inline");
+        };
+        let obj_vertices = obj.lines().filter(|l| l.starts_with("v ")).count();
+        assert_eq!(piece.points.len(), 3 * obj_vertices);
+        assert_eq!(piece.polys.as_ref().map(|p| p.num_cells()), Some(12));
         assert!(!dir.join("body_floor.obj").exists());
         // An earlier run's pose and surface files are its own: overwriting clears them.
         let e = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap_err();
@@ -796,7 +809,7 @@ mod tests {
         std::fs::write(dir.join(BODIES_FILE), text).unwrap();
         std::fs::remove_file(dir.join("body_slider_1.obj")).unwrap();
         resume(&dir, &mut |_| Flow::Continue).unwrap();
-        for file in [BODIES_FILE, "body_slider_1.obj", PVD_FILE] {
+        for file in [BODIES_FILE, "body_slider_1.obj", "body_slider_1.vtk", PVD_FILE] {
             let (a, b) = (std::fs::read(straight.join(file)), std::fs::read(dir.join(file)));
             assert!(a.unwrap() == b.unwrap(), "{file} differs");
         }

@@ -15,6 +15,8 @@ use sdf_grid::Shape;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{Surface, TriMesh};
 
+use vtkio::model::{ByteOrder, DataSet, PolyDataPiece, Version, VertexNumbers, Vtk};
+
 use crate::error::{Result, SceneError};
 
 /// Segments around the axis of a surface of revolution.
@@ -66,6 +68,61 @@ impl Triangles {
                 writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).map_err(io)?;
             }
             Ok(())
+        })
+    }
+}
+
+impl Triangles {
+    /// Writes them as a legacy VTK file (POLYDATA, one polygon per triangle, points in
+    /// double precision), atomically; ParaView reads it.
+    ///
+    /// # Errors
+    /// [`SceneError::Invalid`] naming `path` when there are more triangles than the
+    /// format indexes, [`SceneError::Io`] when it cannot be written.
+    pub fn write_vtk(&self, path: &Path, title: &str) -> Result<()> {
+        let invalid = |message: String| SceneError::Invalid {
+            input: path.display().to_string(),
+            line: None,
+            field: None,
+            message,
+        };
+        let count = u32::try_from(self.triangles.len())
+            .ok()
+            .filter(|&n| n <= u32::MAX / 4)
+            .ok_or_else(|| {
+                invalid(format!(
+                    "{} triangles are more than a VTK file can index",
+                    self.triangles.len()
+                ))
+            })?;
+        let mut vertices = Vec::with_capacity(4 * self.triangles.len());
+        for t in &self.triangles {
+            vertices.extend([3, t[0], t[1], t[2]]);
+        }
+        let points: Vec<Real> = self.vertices.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let vtk = Vtk {
+            version: Version::new_legacy(4, 2),
+            // The legacy title is one line.
+            title: title.lines().next().unwrap_or_default().to_string(),
+            byte_order: ByteOrder::BigEndian,
+            file_path: None,
+            data: DataSet::inline(PolyDataPiece {
+                points: points.into(),
+                polys: (count > 0).then_some(VertexNumbers::Legacy {
+                    num_cells: count,
+                    vertices,
+                }),
+                ..Default::default()
+            }),
+        };
+        let mut bytes = Vec::new();
+        vtk.write_legacy(&mut bytes)
+            .map_err(|e| invalid(format!("cannot encode VTK: {e}")))?;
+        crate::io::write_atomic(path, |w| {
+            w.write_all(&bytes).map_err(|error| SceneError::Io {
+                path: path.to_path_buf(),
+                error,
+            })
         })
     }
 }
