@@ -420,10 +420,15 @@ pub fn load_body(path: &Path) -> Result<LoadedBody> {
 /// kind needs or makes no body (see [`Geometry::new`]; an inverted shell, an unbounded
 /// shape without a domain, a domain under a cell wide); [`SceneError::Io`] and the
 /// errors of [`crate::io::load_mesh`] for a mesh file that cannot be read;
-/// [`SceneError::Sdf`] naming the mesh file, or [`SceneError::Grid`], when its grid
-/// cannot be built.
+/// [`SceneError::Sdf`] naming the mesh file, or else `source`, when its grid cannot be
+/// built (too large, or with distances that overflow).
 pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBody> {
     let invalid = |field: &str, message: String| SceneError::invalid_field(source.display(), field, message);
+    // A grid fault of an analytic shape is still the description's: say which file.
+    let named = |error| SceneError::Sdf {
+        path: source.to_path_buf(),
+        error,
+    };
     if let Some(motion) = &desc.motion {
         motion.trajectory().map_err(|f| {
             let (field, message) = motion_field(f);
@@ -452,7 +457,7 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             ));
         }
     };
-    let spec = GridSpec::covering(&domain, h)?;
+    let spec = GridSpec::covering(&domain, h).map_err(named)?;
     let side = geometry.side();
     let grid = match geometry.surface() {
         Surface::Mesh(mesh) => {
@@ -472,20 +477,21 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
             if side == Side::Inverted {
                 let spec = *grid.spec();
                 let values = grid.into_values().into_iter().map(|v| -v).collect();
-                SdfGrid::from_values(spec, FieldKind::Signed, values)?
+                SdfGrid::from_values(spec, FieldKind::Signed, values).map_err(named)?
             } else {
                 grid
             }
         }
         Surface::Shape(shape) => {
             let grid = if side == Side::Inverted {
-                sample_shape(&shape.clone().inverted(), spec)?
+                sample_shape(&shape.clone().inverted(), spec)
             } else {
-                sample_shape(shape, spec)?
-            };
+                sample_shape(shape, spec)
+            }
+            .map_err(named)?;
             if side == Side::Shell {
                 let values = grid.into_values().into_iter().map(Real::abs).collect();
-                SdfGrid::from_values(spec, FieldKind::Unsigned, values)?
+                SdfGrid::from_values(spec, FieldKind::Unsigned, values).map_err(named)?
             } else {
                 grid
             }
@@ -671,6 +677,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("domain"), "{e}");
+        // Distances that overflow are the description's fault: it is named.
+        let far = parse(
+            r#"{"shape": {"kind": "sphere", "center": [1e308, 0, 0], "radius": 1}, "cell_size": 0.5,
+                "domain": {"min": [-1, -1, -1], "max": [1, 1, 1]}}"#,
+        )
+        .unwrap();
+        let e = build_body(far, Path::new("."), Path::new("BODY.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("BODY.json: ") && e.contains("finite"), "{e}");
     }
 
     #[test]
