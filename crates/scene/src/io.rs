@@ -112,21 +112,22 @@ pub fn save_grid(path: &Path, grid: &SdfGrid, metadata: &serde_json::Value) -> R
 
 /// Writes a file through `write`, into a temporary file beside it that is renamed over
 /// `path` only once everything was written and flushed: readers see the old file or the
-/// new one, never half of one, and a failed write leaves no file behind.
+/// new one, never half of one, and a failed write leaves no file behind. Errors name
+/// `path`, the file the caller asked for, not the temporary one.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
     let tmp = temp_path(path);
     let result = (|| {
-        let file = File::create(&tmp).map_err(io_err(&tmp))?;
+        let file = File::create(&tmp).map_err(io_err(path))?;
         let mut w = BufWriter::new(file);
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| SceneError::Io {
-            path: tmp.clone(),
+            path: path.to_path_buf(),
             error: e.into_error(),
         })?;
-        file.sync_all().map_err(io_err(&tmp))?;
+        file.sync_all().map_err(io_err(path))?;
         std::fs::rename(&tmp, path).map_err(io_err(path))
     })();
     if result.is_err() {
@@ -151,7 +152,8 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     write_string(path, &(text + "\n"))
 }
 
-fn temp_path(path: &Path) -> PathBuf {
+/// The temporary file [`write_atomic`] writes `path` through.
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(format!(".tmp{}", std::process::id()));
     path.with_file_name(name)
@@ -189,6 +191,12 @@ mod tests {
             1,
             "no temporary file is left"
         );
+        // A temporary file that cannot be created (a directory is in its way) is told by
+        // the name of the file being written.
+        std::fs::create_dir_all(temp_path(&p)).unwrap();
+        let e = write_string(&p, "new").unwrap_err().to_string();
+        assert!(e.contains("out.txt:") && !e.contains(".tmp"), "{e}");
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
     }
 
     #[test]
