@@ -322,8 +322,9 @@ fn fingerprint_inputs(scene: &LoadedScene) -> Vec<Input> {
 /// [`SceneError::Invalid`] when `out` holds an earlier run and `options.overwrite` is
 /// off; any error of the scene, the solver or the files. The scene is built before `out`
 /// is touched, so a scene refused here leaves an earlier run, or the lack of a directory,
-/// as it was. When a step fails, the frames and
-/// the checkpoint so far stay, and `summary.json` records the failure before it returns.
+/// as it was. When a step or a write fails, the frames and the checkpoint so far stay,
+/// `summary.json` records the failure where it can still be written, and the error
+/// returned is that first fault.
 pub fn run(
     scene: &LoadedScene,
     out: &Path,
@@ -530,7 +531,9 @@ impl Runner<'_> {
             }
             Err(e) => {
                 let summary = self.summary(Some(e.to_string()));
-                crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary)?;
+                // The first fault is the one to report: a summary that cannot be written
+                // either (a full disk, a read-only directory) would hide it.
+                let _ = crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary);
                 Err(e)
             }
         }
@@ -777,6 +780,27 @@ mod tests {
         // An earlier run's pose and surface files are its own: overwriting clears them.
         let e = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap_err();
         assert!(e.to_string().contains("earlier run"), "{e}");
+    }
+
+    #[test]
+    fn a_failed_write_is_reported_before_the_summary_it_stops() {
+        let scene = moving_scene();
+        let dir = scratch("blocked");
+        // Directories where the temporary files of the next frame and of the summary would
+        // go: both writes fail, for any user.
+        let mut block = |p: &Progress| {
+            if p.steps == 1 {
+                let frame = crate::frames::frame_file_name(1, FrameFormat::Vtk);
+                for name in [frame.as_str(), SUMMARY_FILE] {
+                    std::fs::create_dir_all(crate::io::temp_path(&dir.join(name))).unwrap();
+                }
+            }
+            Flow::Continue
+        };
+        let e = run(&scene, &dir, RunOptions::default(), &mut block).unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("frame_00001.vtk:") && !e.contains("summary"), "{e}");
+        assert!(dir.join("frame_00000.vtk").is_file() && dir.join(CHECKPOINT_FILE).is_file());
     }
 
     #[test]
