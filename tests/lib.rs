@@ -3,6 +3,8 @@
 mod collide_penetration;
 mod collide_predictive;
 mod committed;
+mod interrupted;
+mod parsers;
 mod scenes;
 mod sdf_grid;
 mod sph_core;
