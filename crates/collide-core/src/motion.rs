@@ -365,6 +365,27 @@ impl<'m> RelativePath<'m> {
         r + self.motion.angular_speed * (self.offset.norm() + r * self.duration)
     }
 
+    /// Whether `clearance` (metres) exceeds [`RelativePath::length_bound`], decided
+    /// without square roots: with `a = duration (1 + |w| duration)` and
+    /// `b = |w| duration` the bound is `a |r| + b |d|`, and `c > a |r| + b |d|` holds
+    /// exactly when `c^2 > b^2 |d|^2` and `c^2 + b^2 |d|^2 - a^2 |r|^2` is positive with a
+    /// square above `4 c^2 b^2 |d|^2`. False for a clearance that is not positive, and
+    /// where the squares overflow.
+    #[inline]
+    pub fn shorter_than(&self, clearance: Real) -> bool {
+        if clearance.is_nan() || clearance <= 0.0 {
+            return false;
+        }
+        let w = self.motion.angular_speed;
+        let b = w * self.duration;
+        let a = self.duration + b * self.duration;
+        let aa = a * a * self.relative_velocity.norm_squared();
+        let bb = b * b * self.offset.norm_squared();
+        let cc = clearance * clearance;
+        let l = cc + bb - aa;
+        cc > bb && l > 0.0 && l * l > 4.0 * cc * bb
+    }
+
     /// An upper bound on the square of [`RelativePath::length_bound`] without square
     /// roots, m^2: `(a^2 + b^2)(|r|^2 + |d|^2)` with `a = duration (1 + |w| duration)`
     /// and `b = |w| duration` (Cauchy-Schwarz on `a |r| + b |d|`). For a body that does
@@ -558,6 +579,9 @@ mod tests {
                 assert!(exact.norm() <= path.speed_bound() * (1.0 + 1e-12));
             }
             let l = path.length_bound();
+            for f in [0.5, 0.99, 1.01, 2.0] {
+                assert_eq!(path.shorter_than(f * l), f > 1.0, "{f} times {l}");
+            }
             let upper = path.length_bound_squared_upper();
             assert!(upper >= l * l * (1.0 - 1e-12), "{upper} below {}", l * l);
             if !rotating {

@@ -442,8 +442,8 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
     let q = path.at(0.0);
     // The path relative to the body is no longer than its length bound, so a clearance
     // above the field's Lipschitz constant times it cannot be closed this step. The
-    // bound's square-root-free upper bound settles most far particles; the bound itself
-    // only those it leaves (against a turning body).
+    // bound's square-root-free upper bound settles most far particles, and an exact test
+    // against the bound, also without roots, those it leaves (against a turning body).
     let factor = ctx.lipschitz * (1.0 + 1e-9);
     let reach2 = path.length_bound_squared_upper() * (factor * factor);
     // The squared bound overflows before the bound does; only a bound that is itself
@@ -454,10 +454,13 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
     }
     report.tested += 1;
     let slack = 1e-12 * ctx.cell_size;
-    let exact = motion.is_rotating() || !reach2.is_finite();
+    let rotating = motion.is_rotating();
+    let overflowed = !reach2.is_finite();
     let beyond = |clearance: Real| {
         clearance > 0.0
-            && (clearance * clearance > reach2 || (exact && clearance > path.length_bound() * factor))
+            && (clearance * clearance > reach2
+                || (rotating && path.shorter_than(clearance / factor))
+                || (overflowed && clearance > path.length_bound() * factor))
     };
     if cull && beyond(ctx.grid.lower_bound(&q) - t - slack) {
         *p += *v * dt;
