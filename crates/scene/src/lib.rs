@@ -31,6 +31,7 @@ pub mod locate;
 pub mod mode;
 pub mod motion;
 pub mod probe;
+pub mod ranges;
 pub mod run;
 pub mod solver;
 pub mod spec;

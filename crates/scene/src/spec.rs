@@ -50,6 +50,7 @@ use crate::leaks::{LeakCounter, LeakOptions};
 use crate::locate::located;
 use crate::mode::Mode;
 use crate::motion::first_exit;
+use crate::ranges::check_ranges;
 use crate::solver::SolverChoice;
 
 /// Bytes a particle costs over a run, all arrays together (fluid state, neighbour lists,
@@ -72,15 +73,16 @@ pub struct Scene {
     pub description: Option<String>,
     /// The pressure solver and its parameters (`{"name": "dfsph", ...}`).
     pub solver: SolverChoice,
-    /// Particle spacing, metres (twice the particle radius).
+    /// Particle spacing, metres (twice the particle radius); 1e-6 to 10.
     pub spacing: Positive,
-    /// Rest density, kg/m³.
+    /// Rest density, kg/m³; 1e-3 to 1e6.
     #[serde(default = "default_rest_density")]
     pub rest_density: Positive,
-    /// Gravity, m/s².
+    /// Gravity, m/s²; at most 1e4 in magnitude.
     #[serde(default = "default_gravity")]
     pub gravity: Vec3,
-    /// `{"fixed": DT}` or `{"cfl": {"number": C, "min": DT_MIN, "max": DT_MAX}}`, seconds.
+    /// `{"fixed": DT}` or `{"cfl": {"number": C, "min": DT_MIN, "max": DT_MAX}}`, seconds;
+    /// no step may exceed 10 s or the duration.
     pub time_step: TimeStepDesc,
     /// Simulated seconds.
     pub duration: Positive,
@@ -121,7 +123,7 @@ fn default_gravity() -> Vec3 {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum TimeStepDesc {
-    /// Every step is this long, seconds.
+    /// Every step is this long, seconds; at most 10 and at most the duration.
     Fixed(Positive),
     /// From a CFL number.
     Cfl(CflDesc),
@@ -131,11 +133,11 @@ pub enum TimeStepDesc {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CflDesc {
-    /// `dt = number * spacing / max speed`.
+    /// `dt = number * spacing / max speed`; at most 10.
     pub number: Positive,
     /// The smallest step, seconds.
     pub min: Positive,
-    /// The largest step, seconds.
+    /// The largest step, seconds; at most 10 and at most the duration.
     pub max: Positive,
 }
 
@@ -147,7 +149,7 @@ pub struct BlockDesc {
     pub min: Vec3,
     /// Highest corner, metres.
     pub max: Vec3,
-    /// Initial velocity, m/s.
+    /// Initial velocity, m/s; at most 1e4 in magnitude.
     #[serde(default = "zero")]
     pub velocity: Vec3,
 }
@@ -166,7 +168,7 @@ pub struct EmitterDesc {
     pub direction: Vec3,
     /// Disc radius, metres.
     pub radius: Positive,
-    /// Jet speed, m/s.
+    /// Jet speed, m/s; at most 1e4.
     pub speed: Positive,
     /// When it opens, seconds.
     #[serde(default = "NonNegative::zero")]
@@ -217,10 +219,10 @@ fn yes() -> bool {
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsDesc {
-    /// The largest speed, m/s; the solver's speed of sound if absent.
+    /// The largest speed, m/s, at most 1e4; the solver's speed of sound if absent.
     #[serde(default)]
     pub max_speed: Option<Positive>,
-    /// The largest mean compression (0.3 is 30%).
+    /// The largest mean compression (0.3 is 30%); at most 10.
     #[serde(default = "default_density_error")]
     pub max_density_error: Positive,
     /// How many times a failing step may be halved (see [`sph_core::Limits`]); 0, the
@@ -228,7 +230,7 @@ pub struct LimitsDesc {
     #[serde(default)]
     pub max_step_halvings: u32,
     /// The mean compression a step may leave before it is halved, when halvings are
-    /// allowed (0.1 is 10%).
+    /// allowed (0.1 is 10%); at most 10.
     #[serde(default = "default_halve_above")]
     pub halve_above: Positive,
 }
@@ -299,6 +301,7 @@ impl LoadedScene {
     pub fn from_text(text: String, source: &Path, base: &Path) -> Result<Self> {
         let scene: Scene = parse_json(&text, source)?;
         let fault = |path: &str, message: String| located(&text, source, path, message);
+        check_ranges(&scene).map_err(|(path, message)| fault(&path, message))?;
         let s = scene.spacing.0;
         let domain = Bounds::new(scene.domain.min.point(), scene.domain.max.point());
         if (0..3).any(|k| scene.domain.max.0[k] - scene.domain.min.0[k] < 2.0 * s) {
@@ -858,6 +861,73 @@ mod tests {
         r#""radius": 400"#,
         "scene.json:8:",
         "emitters[0].radius"
+    )]
+    #[case::huge_rest_density(
+        r#""spacing": 0.02,"#,
+        r#""spacing": 0.02, "rest_density": 1e308,"#,
+        "scene.json:3:",
+        "rest_density`: 1e308 is out of range: accepted 0.001 to 1e6 kg/m³"
+    )]
+    #[case::tiny_rest_density(
+        r#""spacing": 0.02,"#,
+        r#""spacing": 0.02, "rest_density": 1e-9,"#,
+        "scene.json:3:",
+        "rest_density"
+    )]
+    #[case::huge_gravity(
+        r#""spacing": 0.02,"#,
+        r#""spacing": 0.02, "gravity": [0, -1e308, 0],"#,
+        "scene.json:3:",
+        "gravity`: 1e308 is out of range"
+    )]
+    #[case::huge_step(
+        r#""fixed": 0.005"#,
+        r#""fixed": 1e308"#,
+        "scene.json:4:",
+        "time_step.fixed`: 1e308"
+    )]
+    #[case::step_past_duration(
+        r#""fixed": 0.005"#,
+        r#""fixed": 0.5"#,
+        "scene.json:4:",
+        "at most 0.1 s (the duration)"
+    )]
+    #[case::cfl_max(
+        r#"{"fixed": 0.005}"#,
+        r#"{"cfl": {"number": 0.4, "min": 0.001, "max": 1e308}}"#,
+        "scene.json:4:",
+        "time_step.cfl.max"
+    )]
+    #[case::huge_spacing(
+        r#""spacing": 0.02"#,
+        r#""spacing": 1e308"#,
+        "scene.json:3:",
+        "spacing`: 1e308"
+    )]
+    #[case::nozzle_speed(r#""speed": 1"#, r#""speed": 1e308"#, "scene.json:8:", "emitters[0].speed")]
+    #[case::block_velocity(
+        r#""max": [0.1, 0.6, 0.1]"#,
+        r#""max": [0.1, 0.6, 0.1], "velocity": [1e300, 0, 0]"#,
+        "scene.json:7:",
+        "fluid[0].velocity"
+    )]
+    #[case::density_limit(
+        r#""fixed": 0.005},"#,
+        r#""fixed": 0.005}, "limits": {"max_density_error": 1e308},"#,
+        "scene.json:4:",
+        "limits.max_density_error"
+    )]
+    #[case::huge_tolerance(
+        r#"{"name": "dfsph"}"#,
+        r#"{"name": "dfsph", "density_tolerance": 1e308}"#,
+        "scene.json:2:",
+        "solver.density_tolerance`: 1e308 is out of range: accepted at most 1"
+    )]
+    #[case::huge_viscosity(
+        r#"{"name": "dfsph"}"#,
+        r#"{"name": "muller2003", "viscosity": 1e308}"#,
+        "scene.json:2:",
+        "solver.viscosity"
     )]
     #[case::thin_domain(
         r#""max": [0.5, 1.0, 0.5]"#,
