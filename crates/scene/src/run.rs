@@ -587,7 +587,7 @@ impl Runner<'_> {
                 duration,
                 steps: self.sim.steps(),
                 particles: self.sim.fluid().len(),
-                frames: self.state.frame_times.len(),
+                frames: self.frames_written(),
                 leaked: self.counter.total(),
                 wall_seconds: self.state.wall_seconds + clock.elapsed().as_secs_f64(),
             });
@@ -632,6 +632,16 @@ impl Runner<'_> {
             self.state.leaked_ids.clear();
         }
         Ok(())
+    }
+
+    /// Frames on disk: none when the scene names no format, though the run still keeps
+    /// the frame times for its checkpoints.
+    fn frames_written(&self) -> usize {
+        if self.scene.scene.output.formats.is_empty() {
+            0
+        } else {
+            self.state.frame_times.len()
+        }
     }
 
     fn summary(&self, error: Option<String>) -> Summary {
@@ -692,7 +702,7 @@ impl Runner<'_> {
             } else {
                 0.0
             },
-            frames: self.state.frame_times.len(),
+            frames: self.frames_written(),
             resumed: self.state.resumed,
             timings: t.timings,
         }
@@ -793,6 +803,25 @@ mod tests {
         // An earlier run's pose and surface files are its own: overwriting clears them.
         let e = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap_err();
         assert!(e.to_string().contains("earlier run"), "{e}");
+    }
+
+    #[test]
+    fn a_run_without_formats_counts_no_frames() {
+        let text = MOVING.replace(r#""formats": ["vtk"]"#, r#""formats": []"#);
+        let scene = LoadedScene::from_text(text, Path::new("moving.json"), Path::new(".")).unwrap();
+        let dir = scratch("no-formats");
+        let mut seen = Vec::new();
+        let summary = run(&scene, &dir, RunOptions::default(), &mut |p| {
+            seen.push(p.frames);
+            Flow::Continue
+        })
+        .unwrap();
+        assert_eq!(summary.frames, 0);
+        assert!(!seen.is_empty() && seen.iter().all(|&f| f == 0), "{seen:?}");
+        assert!(
+            !dir.join(crate::frames::frame_file_name(0, FrameFormat::Vtk))
+                .exists()
+        );
     }
 
     #[test]

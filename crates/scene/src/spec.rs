@@ -185,7 +185,8 @@ pub struct OutputDesc {
     /// Frames per simulated second.
     #[serde(default = "default_frame_rate")]
     pub frame_rate: Positive,
-    /// Frame files; empty for none.
+    /// Frame files; empty for none (the run then counts no frames, though it still
+    /// writes a checkpoint at each frame's time).
     #[serde(default = "default_formats")]
     pub formats: Vec<FrameFormat>,
     /// Whether a checkpoint is written with every frame, for `--resume`.
