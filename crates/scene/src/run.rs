@@ -429,6 +429,13 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         field: None,
         message: e.to_string(),
     })?;
+    // A completed run has nothing left to do: its summary stays as written, since this
+    // one would lack the wall time spent after the last checkpoint.
+    if sph_core::time_reached(sim.time(), scene.scene.duration.0)
+        && let Some(done) = completed_summary(out)
+    {
+        return Ok(done);
+    }
     let mut counter = scene.leak_counter(LeakOptions::default())?;
     counter.restore(std::mem::take(&mut state.leaked_ids))?;
     state.resumed += 1;
@@ -448,6 +455,13 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         moving,
     };
     runner.drive(observe)
+}
+
+/// The summary in `out` when it reads back and says the run completed.
+fn completed_summary(out: &Path) -> Option<Summary> {
+    let text = std::fs::read_to_string(out.join(SUMMARY_FILE)).ok()?;
+    let summary: Summary = serde_json::from_str(&text).ok()?;
+    (summary.status == "completed").then_some(summary)
 }
 
 /// Refuses to resume when a frame the checkpoint names is gone: the run would go on, count
@@ -822,6 +836,17 @@ mod tests {
             !dir.join(crate::frames::frame_file_name(0, FrameFormat::Vtk))
                 .exists()
         );
+    }
+
+    #[test]
+    fn resuming_a_completed_run_leaves_its_summary() {
+        let scene = moving_scene();
+        let dir = scratch("completed");
+        let done = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap();
+        let before = std::fs::read(dir.join(SUMMARY_FILE)).unwrap();
+        let again = resume(&dir, &mut |_| Flow::Continue).unwrap();
+        assert_eq!(again, done);
+        assert_eq!(std::fs::read(dir.join(SUMMARY_FILE)).unwrap(), before);
     }
 
     #[test]
