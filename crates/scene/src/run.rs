@@ -343,6 +343,8 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
+    // Frame 0 shows the densities the first step starts from, not zeros.
+    sim.measure()?;
     let inputs = fingerprint_inputs(scene);
     prepare_dir(out, options.overwrite)?;
     crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
@@ -847,6 +849,36 @@ mod tests {
         let again = resume(&dir, &mut |_| Flow::Continue).unwrap();
         assert_eq!(again, done);
         assert_eq!(std::fs::read(dir.join(SUMMARY_FILE)).unwrap(), before);
+    }
+
+    #[test]
+    fn the_first_frame_holds_computed_densities() {
+        let scene = moving_scene();
+        let dir = scratch("first-frame");
+        run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Stop).unwrap();
+        let vtk = vtkio::Vtk::import(dir.join(crate::frames::frame_file_name(0, FrameFormat::Vtk))).unwrap();
+        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+            panic!("not poly data");
+        };
+        let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+            panic!("not inline");
+        };
+        let density = piece
+            .data
+            .point
+            .iter()
+            .find_map(|a| match a {
+                vtkio::model::Attribute::DataArray(d) if d.name == "density" => Some(d.clone()),
+                _ => None,
+            })
+            .unwrap()
+            .data
+            .into_vec::<f32>()
+            .unwrap();
+        // The block of 64 particles: every one has neighbours, inside at about 1000 kg/m³.
+        assert_eq!(density.len(), 64);
+        assert!(density.iter().all(|&d| d > 100.0), "{density:?}");
+        assert!(density.iter().any(|&d| (d - 1000.0).abs() < 50.0), "{density:?}");
     }
 
     #[test]

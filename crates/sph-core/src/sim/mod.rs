@@ -239,6 +239,24 @@ impl Simulation {
             .map_err(SphError::Boundary)
     }
 
+    /// Computes the densities of the particles where they stand, as the next step would
+    /// (which then reuses them), so that a frame written before the first step shows
+    /// them; projects particles out of walls first, as [`prepare`](Self::prepare) does.
+    ///
+    /// # Errors
+    /// [`SphError::Boundary`] when the walls refuse; a neighbour grid error.
+    pub fn measure(&mut self) -> Result<()> {
+        self.prepare()?;
+        if self.fluid.is_empty() {
+            return Ok(());
+        }
+        self.sort_and_build_lists()?;
+        self.compute_walls()?;
+        self.compute_densities();
+        self.measured = true;
+        Ok(())
+    }
+
     fn next_dt(&self, max_speed: Real) -> Real {
         match self.config.time_step {
             TimeStep::Fixed(dt) => dt,
