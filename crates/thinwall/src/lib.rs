@@ -54,8 +54,8 @@ enum Command {
         /// The scene file; without one, the built-in scene: fluid poured from a pipe onto
         /// a thin membrane (`scenes/pipe_membrane.json`).
         scene: Option<PathBuf>,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
+        /// Output directory; under `runs/`, which git ignores, by default.
+        #[arg(long, default_value = "runs/out")]
         out: PathBuf,
         /// Continue the interrupted run in this directory from its last checkpoint.
         #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "overwrite"])]
