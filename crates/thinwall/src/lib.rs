@@ -184,23 +184,7 @@ where
             };
             bar.finish_and_clear();
             let summary = summary.with_context(|| format!("run in {}", dir.display()))?;
-            eprintln!(
-                "{}: {} steps, {:.3} s simulated in {:.1} s, {} particles, {} leaked ({}), {} frames in {}",
-                summary.scene,
-                summary.steps,
-                summary.simulated_time,
-                summary.wall_time,
-                summary.particles,
-                summary.leaked_total,
-                summary
-                    .leaked
-                    .iter()
-                    .map(|l| format!("{}: {}", l.body, l.particles))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                summary.frames,
-                dir.display()
-            );
+            eprintln!("{}", summary_line(&summary, &dir));
         }
         Command::Study {
             name,
@@ -232,6 +216,33 @@ where
     Ok(Outcome::Done)
 }
 
+/// The line `thinwall run` ends with. Nozzles emit and the domain's sides remove
+/// particles, so the count at the end alone hides most of what happened: the line gives
+/// the emitted, escaped and peak counts beside it.
+fn summary_line(summary: &scene::run::Summary, dir: &std::path::Path) -> String {
+    format!(
+        "{}: {} steps, {:.3} s simulated in {:.1} s, {} particles emitted, {} escaped (left the domain), \
+         {} at the peak, {} at the end, {} leaked ({}), {} frames in {}",
+        summary.scene,
+        summary.steps,
+        summary.simulated_time,
+        summary.wall_time,
+        summary.emitted,
+        summary.escaped,
+        summary.max_particles,
+        summary.particles,
+        summary.leaked_total,
+        summary
+            .leaked
+            .iter()
+            .map(|l| format!("{}: {}", l.body, l.particles))
+            .collect::<Vec<_>>()
+            .join(", "),
+        summary.frames,
+        dir.display()
+    )
+}
+
 /// The scene `thinwall run` runs without arguments: a copy of `scenes/pipe_membrane.json`
 /// inside the package, so that it packages on its own (a test keeps the two the same).
 const BUILT_IN_SCENE: &str = include_str!("../scenes/pipe_membrane.json");
@@ -245,4 +256,48 @@ fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A nozzle pouring past a small membrane onto the domain's floor, so that much of
+    /// what it emits has left the domain by the end.
+    const JET: &str = r#"{
+  "solver": {"name": "dfsph"},
+  "spacing": 0.02,
+  "time_step": {"fixed": 0.01},
+  "duration": 0.5,
+  "domain": {"min": [-0.3, 0.0, -0.3], "max": [0.3, 0.9, 0.3]},
+  "emitters": [{"center": [0, 0.7, 0], "direction": [0, -1, 0], "radius": 0.06, "speed": 1.5}],
+  "bodies": [{"name": "membrane", "shape": {"kind": "box", "min": [-0.04, 0.2, -0.04], "max": [0.04, 0.2, 0.04]},
+              "shell": true, "thickness": 0.012, "cell_size": 0.01}],
+  "output": {"frame_rate": 20, "formats": ["vtk"], "checkpoint": false}
+}"#;
+
+    #[test]
+    fn the_summary_line_counts_emitted_escaped_and_peak_particles() {
+        let loaded = scene::spec::LoadedScene::from_text(
+            JET.to_string(),
+            std::path::Path::new("jet.json"),
+            std::path::Path::new("."),
+        )
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("thinwall-summary-line-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let options = scene::run::RunOptions { overwrite: false };
+        let s = scene::run::run(&loaded, &dir, options, &mut |_| scene::run::Flow::Continue).unwrap();
+        assert!(s.escaped > 0 && s.emitted > s.particles as u64, "{s:?}");
+        let line = summary_line(&s, &dir);
+        for part in [
+            format!("{} particles emitted", s.emitted),
+            format!("{} escaped (left the domain)", s.escaped),
+            format!("{} at the peak", s.max_particles),
+            format!("{} at the end", s.particles),
+        ] {
+            assert!(line.contains(&part), "{part:?} not in {line}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
