@@ -343,6 +343,8 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
+    // Frame 0 shows the densities the first step starts from, not zeros.
+    sim.measure()?;
     let inputs = fingerprint_inputs(scene);
     prepare_dir(out, options.overwrite)?;
     crate::io::write_string(&out.join(SCENE_FILE), &scene.text)?;
@@ -429,6 +431,13 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         field: None,
         message: e.to_string(),
     })?;
+    // A completed run has nothing left to do: its summary stays as written, since this
+    // one would lack the wall time spent after the last checkpoint.
+    if sph_core::time_reached(sim.time(), scene.scene.duration.0)
+        && let Some(done) = completed_summary(out)
+    {
+        return Ok(done);
+    }
     let mut counter = scene.leak_counter(LeakOptions::default())?;
     counter.restore(std::mem::take(&mut state.leaked_ids))?;
     state.resumed += 1;
@@ -448,6 +457,13 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         moving,
     };
     runner.drive(observe)
+}
+
+/// The summary in `out` when it reads back and says the run completed.
+fn completed_summary(out: &Path) -> Option<Summary> {
+    let text = std::fs::read_to_string(out.join(SUMMARY_FILE)).ok()?;
+    let summary: Summary = serde_json::from_str(&text).ok()?;
+    (summary.status == "completed").then_some(summary)
 }
 
 /// Refuses to resume when a frame the checkpoint names is gone: the run would go on, count
@@ -587,7 +603,7 @@ impl Runner<'_> {
                 duration,
                 steps: self.sim.steps(),
                 particles: self.sim.fluid().len(),
-                frames: self.state.frame_times.len(),
+                frames: self.frames_written(),
                 leaked: self.counter.total(),
                 wall_seconds: self.state.wall_seconds + clock.elapsed().as_secs_f64(),
             });
@@ -632,6 +648,16 @@ impl Runner<'_> {
             self.state.leaked_ids.clear();
         }
         Ok(())
+    }
+
+    /// Frames on disk: none when the scene names no format, though the run still keeps
+    /// the frame times for its checkpoints.
+    fn frames_written(&self) -> usize {
+        if self.scene.scene.output.formats.is_empty() {
+            0
+        } else {
+            self.state.frame_times.len()
+        }
     }
 
     fn summary(&self, error: Option<String>) -> Summary {
@@ -692,7 +718,7 @@ impl Runner<'_> {
             } else {
                 0.0
             },
-            frames: self.state.frame_times.len(),
+            frames: self.frames_written(),
             resumed: self.state.resumed,
             timings: t.timings,
         }
@@ -793,6 +819,66 @@ mod tests {
         // An earlier run's pose and surface files are its own: overwriting clears them.
         let e = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap_err();
         assert!(e.to_string().contains("earlier run"), "{e}");
+    }
+
+    #[test]
+    fn a_run_without_formats_counts_no_frames() {
+        let text = MOVING.replace(r#""formats": ["vtk"]"#, r#""formats": []"#);
+        let scene = LoadedScene::from_text(text, Path::new("moving.json"), Path::new(".")).unwrap();
+        let dir = scratch("no-formats");
+        let mut seen = Vec::new();
+        let summary = run(&scene, &dir, RunOptions::default(), &mut |p| {
+            seen.push(p.frames);
+            Flow::Continue
+        })
+        .unwrap();
+        assert_eq!(summary.frames, 0);
+        assert!(!seen.is_empty() && seen.iter().all(|&f| f == 0), "{seen:?}");
+        assert!(
+            !dir.join(crate::frames::frame_file_name(0, FrameFormat::Vtk))
+                .exists()
+        );
+    }
+
+    #[test]
+    fn resuming_a_completed_run_leaves_its_summary() {
+        let scene = moving_scene();
+        let dir = scratch("completed");
+        let done = run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Continue).unwrap();
+        let before = std::fs::read(dir.join(SUMMARY_FILE)).unwrap();
+        let again = resume(&dir, &mut |_| Flow::Continue).unwrap();
+        assert_eq!(again, done);
+        assert_eq!(std::fs::read(dir.join(SUMMARY_FILE)).unwrap(), before);
+    }
+
+    #[test]
+    fn the_first_frame_holds_computed_densities() {
+        let scene = moving_scene();
+        let dir = scratch("first-frame");
+        run(&scene, &dir, RunOptions::default(), &mut |_| Flow::Stop).unwrap();
+        let vtk = vtkio::Vtk::import(dir.join(crate::frames::frame_file_name(0, FrameFormat::Vtk))).unwrap();
+        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+            panic!("not poly data");
+        };
+        let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+            panic!("not inline");
+        };
+        let density = piece
+            .data
+            .point
+            .iter()
+            .find_map(|a| match a {
+                vtkio::model::Attribute::DataArray(d) if d.name == "density" => Some(d.clone()),
+                _ => None,
+            })
+            .unwrap()
+            .data
+            .into_vec::<f32>()
+            .unwrap();
+        // The block of 64 particles: every one has neighbours, inside at about 1000 kg/m³.
+        assert_eq!(density.len(), 64);
+        assert!(density.iter().all(|&d| d > 100.0), "{density:?}");
+        assert!(density.iter().any(|&d| (d - 1000.0).abs() < 50.0), "{density:?}");
     }
 
     #[test]
