@@ -423,6 +423,7 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
         });
     }
     check_frames(out, &scene, &state, &checkpoint_path)?;
+    remove_leftover_temporaries(out)?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
     sim.restore(snapshot).map_err(|e| SceneError::Invalid {
@@ -489,7 +490,40 @@ fn check_frames(out: &Path, scene: &LoadedScene, state: &RunState, checkpoint: &
     Ok(())
 }
 
-/// Refuses (or clears, with `overwrite`) a directory that holds an earlier run.
+/// Whether `name` is a file that a run writes.
+fn is_run_file(name: &str) -> bool {
+    [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
+        || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
+        || (name.starts_with("body_") && (name.ends_with(".obj") || name.ends_with(".vtk")))
+}
+
+/// Whether `name` is the temporary that a write of a run file leaves when its process is
+/// killed mid-write: `NAME.tmpPID` ([`crate::io::write_atomic`]).
+fn is_leftover_temporary(name: &str) -> bool {
+    name.rsplit_once(".tmp").is_some_and(|(file, pid)| {
+        !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && is_run_file(file)
+    })
+}
+
+/// Removes the temporaries that writes killed mid-way left in `out`: the files they were
+/// writing are whole (renamed into place only when complete), and a resumed run writes
+/// them again.
+fn remove_leftover_temporaries(out: &Path) -> Result<()> {
+    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
+        path: out.to_path_buf(),
+        error,
+    })?;
+    for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        if is_leftover_temporary(name) {
+            std::fs::remove_file(&path).map_err(|error| SceneError::Io { path, error })?;
+        }
+    }
+    Ok(())
+}
+
+/// Refuses (or clears, with `overwrite`) a directory that holds an earlier run; an
+/// overwrite also clears the temporaries of its killed writes.
 fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|error| SceneError::Io {
         path: out.to_path_buf(),
@@ -499,18 +533,21 @@ fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
         path: out.to_path_buf(),
         error,
     })?;
-    let ours: Vec<PathBuf> = entries
+    let names: Vec<(PathBuf, bool, bool)> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
+        .map(|p| {
             let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
-                || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
-                || (name.starts_with("body_") && (name.ends_with(".obj") || name.ends_with(".vtk")))
+            let (run, leftover) = (is_run_file(name), is_leftover_temporary(name));
+            (p, run, leftover)
         })
         .collect();
-    if ours.is_empty() {
+    if !names.iter().any(|(_, run, _)| *run) {
         return Ok(());
     }
+    let ours = names
+        .into_iter()
+        .filter(|(_, run, leftover)| *run || *leftover)
+        .map(|(p, ..)| p);
     if !overwrite {
         return Err(SceneError::Invalid {
             input: out.display().to_string(),
@@ -900,6 +937,30 @@ mod tests {
         let e = e.to_string();
         assert!(e.contains("frame_00001.vtk:") && !e.contains("summary"), "{e}");
         assert!(dir.join("frame_00000.vtk").is_file() && dir.join(CHECKPOINT_FILE).is_file());
+    }
+
+    #[test]
+    fn a_resume_clears_the_temporaries_of_killed_writes() {
+        let scene = moving_scene();
+        let dir = scratch("leftovers");
+        let mut stop = |p: &Progress| if p.steps == 5 { Flow::Stop } else { Flow::Continue };
+        run(&scene, &dir, RunOptions::default(), &mut stop).unwrap();
+        let leftovers = [
+            "checkpoint.bin.tmp4242",
+            "frame_00001.vtk.tmp17",
+            "bodies.jsonl.tmp9",
+        ];
+        let kept = ["notes.txt.tmp5", "checkpoint.bin.tmpx", "frame_00001.vtk.tmp"];
+        for name in leftovers.iter().chain(&kept) {
+            std::fs::write(dir.join(name), b"partial").unwrap();
+        }
+        resume(&dir, &mut |_| Flow::Continue).unwrap();
+        for name in leftovers {
+            assert!(!dir.join(name).exists(), "{name} left behind");
+        }
+        for name in kept {
+            assert!(dir.join(name).exists(), "{name} is not a run's temporary");
+        }
     }
 
     #[test]
