@@ -420,30 +420,29 @@ pub(crate) fn resolve_curved(
             // other: the piece is clear when the two clearances together exceed either
             // fall.
             let sum = (phi_a - level) + (phi_b - level) - 2.0 * slack;
-            let mut clear = sum > closing * span;
-            let start = a.unwrap_or_else(|| path.at(a_time));
+            // The chord's start is only needed when the arc-length test does not settle it.
+            let mut start = a;
+            let clear = sum > closing * span || {
+                let from = *start.get_or_insert_with(|| path.at(a_time));
+                sum > lipschitz * ((b - from).norm() + 2.0 * tolerance)
+            };
             if !clear {
-                clear = sum > lipschitz * ((b - start).norm() + 2.0 * tolerance);
-            }
-            if clear {
-                (a, a_time, phi_a, known) = (Some(b), b_time, phi_b, (b_time, phi_b));
-                clear_until = clear_after(b_time, phi_b);
-                continue;
-            }
-            let u = (b - start) / span;
-            if let Some(found) = first_hit(grid, &start, &u, u.norm(), span, level, 0.0, [phi_a, phi_b]) {
-                let guess = a_time + found.time;
-                // Forward, the curve may run on for at most half the level's depth before
-                // its own contact, so nothing it meets there can be crossed; backward,
-                // the chord was clear and the curve within the tolerance of it.
-                let ahead = span.min(0.5 * level / closing);
-                let window = (a_time, (guess + ahead).min(remaining));
-                hit = Some(refine_on_curve(grid, &path, level, guess, window, h).unwrap_or((
-                    start + u * found.time,
-                    u,
-                    guess,
-                )));
-                break;
+                let start = start.unwrap_or_else(|| path.at(a_time));
+                let u = (b - start) / span;
+                if let Some(found) = first_hit(grid, &start, &u, u.norm(), span, level, 0.0, [phi_a, phi_b]) {
+                    let guess = a_time + found.time;
+                    // Forward, the curve may run on for at most half the level's depth
+                    // before its own contact, so nothing it meets there can be crossed;
+                    // backward, the chord was clear and the curve within the tolerance of it.
+                    let ahead = span.min(0.5 * level / closing);
+                    let window = (a_time, (guess + ahead).min(remaining));
+                    hit = Some(refine_on_curve(grid, &path, level, guess, window, h).unwrap_or((
+                        start + u * found.time,
+                        u,
+                        guess,
+                    )));
+                    break;
+                }
             }
             (a, a_time, phi_a, known) = (Some(b), b_time, phi_b, (b_time, phi_b));
             clear_until = clear_after(b_time, phi_b);
