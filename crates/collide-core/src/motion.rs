@@ -445,6 +445,16 @@ mod tests {
         )
     }
 
+    /// A motion from a random start pose, pivot and linear velocity, drawn in that order,
+    /// with the angular velocity `angular` draws last.
+    fn random_motion<R: Rng>(rng: &mut R, angular: impl FnOnce(&mut R) -> Vector) -> StepMotion {
+        let start = Pose::new(rotation_vector(&random_vector(rng, 2.0)), random_vector(rng, 1.0));
+        let pivot = Point::from(random_vector(rng, 1.0));
+        let linear = random_vector(rng, 2.0);
+        let angular = angular(rng);
+        StepMotion::new(start, pivot, linear, angular).unwrap()
+    }
+
     #[test]
     fn constant_motion_matches_its_formula() {
         // X(t) = c + V t + Rot(w t)(x - c).
@@ -484,17 +494,7 @@ mod tests {
     fn relative_path_is_the_body_frame_image_of_the_world_path() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         for _ in 0..200 {
-            let start = Pose::new(
-                rotation_vector(&random_vector(&mut rng, 2.0)),
-                random_vector(&mut rng, 1.0),
-            );
-            let m = StepMotion::new(
-                start,
-                Point::from(random_vector(&mut rng, 1.0)),
-                random_vector(&mut rng, 2.0),
-                random_vector(&mut rng, 5.0),
-            )
-            .unwrap();
+            let m = random_motion(&mut rng, |rng| random_vector(rng, 5.0));
             let p = Point::from(random_vector(&mut rng, 1.0));
             let v = random_vector(&mut rng, 3.0);
             let t0 = rng.random_range(0.0..0.05);
@@ -510,16 +510,7 @@ mod tests {
     fn chords_stay_within_the_tolerance_and_the_length_bound_holds() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
         for _ in 0..300 {
-            let m = StepMotion::new(
-                Pose::new(
-                    rotation_vector(&random_vector(&mut rng, 2.0)),
-                    random_vector(&mut rng, 1.0),
-                ),
-                Point::from(random_vector(&mut rng, 1.0)),
-                random_vector(&mut rng, 2.0),
-                random_vector(&mut rng, 10.0),
-            )
-            .unwrap();
+            let m = random_motion(&mut rng, |rng| random_vector(rng, 10.0));
             let p = Point::from(random_vector(&mut rng, 1.0));
             let v = random_vector(&mut rng, 4.0);
             let dt = rng.random_range(0.001..0.2);
@@ -554,16 +545,7 @@ mod tests {
             } else {
                 Vector::zeros()
             };
-            let m = StepMotion::new(
-                Pose::new(
-                    rotation_vector(&random_vector(&mut rng, 2.0)),
-                    random_vector(&mut rng, 1.0),
-                ),
-                Point::from(random_vector(&mut rng, 1.0)),
-                random_vector(&mut rng, 2.0),
-                w,
-            )
-            .unwrap();
+            let m = random_motion(&mut rng, |_| w);
             let p = Point::from(random_vector(&mut rng, 1.0));
             let v = random_vector(&mut rng, 4.0);
             let (t0, dt) = (rng.random_range(0.0..0.05), rng.random_range(0.001..0.2));
