@@ -71,7 +71,7 @@ pub mod trajectory;
 
 pub use body::{Body, BodyKind, SHELL_BLUR_FACTOR, validate_time_step};
 pub use error::{CollideError, Result};
-pub use motion::{Pose, RelativePath, StepMotion, Trajectory, rotation_vector};
+pub use motion::{Pose, RelativePath, StepMotion, Trajectory, Turn, rotation_vector};
 pub use pass::{
     CHUNK_SIZE, CollisionMode, NoCollision, ParticleOutcome, Particles, PassOptions, PassReport, StepContext,
     map_chunks, resolve_chord, resolve_one, run_pass,

@@ -205,9 +205,14 @@ impl StepMotion {
     // identity, and should not carry the trigonometry with it.
     #[inline(never)]
     fn turn_back(&self, u: &Vector, s: Real) -> Vector {
-        let (sin, cos) = (-self.angular_speed * s).sin_cos();
+        self.rotate(u, Turn::by(-self.angular_speed * s))
+    }
+
+    /// `u` rotated by `turn` about the unit axis, by Rodrigues' formula.
+    #[inline]
+    fn rotate(&self, u: &Vector, turn: Turn) -> Vector {
         let n = &self.axis;
-        u * cos + n.cross(u) * sin + n * (n.dot(u) * (1.0 - cos))
+        u * turn.cos + n.cross(u) * turn.sin + n * (n.dot(u) * (1.0 - turn.cos))
     }
 
     /// The body-frame image of the world vector `u` relative to the pivot at `s` seconds
@@ -215,6 +220,14 @@ impl StepMotion {
     #[inline]
     fn body_vector(&self, u: &Vector, s: Real) -> Vector {
         self.start_inverse * self.unturn(u, s)
+    }
+
+    /// The body point (body frame, metres) at world position `x` at `s` seconds into the
+    /// step: `R(s)^T (x - pivot(s)) + pivot`, the map [`StepMotion::pose_at`] gives
+    /// without building the pose.
+    #[inline]
+    pub fn body_point_at(&self, x: &Point, s: Real) -> Point {
+        Point::from(self.body_vector(&(x - self.pivot_at(s)), s) + self.pivot.coords)
     }
 
     /// The world position of the pivot at `s` seconds into the step, metres.
@@ -288,6 +301,96 @@ pub trait Trajectory: Send + Sync + std::fmt::Debug {
     }
 }
 
+/// Angles up to which [`small_sin_cos`] sums the series, radians.
+const SERIES_ANGLE: Real = 0.8;
+
+/// `1 / (k (k + 1))` for the sine's series, `k = 2, 4, .., 16`.
+const SIN_RATIOS: [Real; 8] = [
+    1.0 / 6.0,
+    1.0 / 20.0,
+    1.0 / 42.0,
+    1.0 / 72.0,
+    1.0 / 110.0,
+    1.0 / 156.0,
+    1.0 / 210.0,
+    1.0 / 272.0,
+];
+
+/// `1 / (k (k + 1))` for the cosine's series, `k = 1, 3, .., 15`.
+const COS_RATIOS: [Real; 8] = [
+    1.0 / 2.0,
+    1.0 / 12.0,
+    1.0 / 30.0,
+    1.0 / 56.0,
+    1.0 / 90.0,
+    1.0 / 132.0,
+    1.0 / 182.0,
+    1.0 / 240.0,
+];
+
+/// `(sin x, cos x)` for `x` in radians. Where `|x| <= 0.8` by their Taylor series through
+/// `x^17` and `x^16`, whose first omitted terms are below 2e-18 of the values there (so
+/// the result is the library's to a few units in the last place); elsewhere by the
+/// library. The turns within one step are small, and the series costs a fraction of the
+/// library's argument reduction and call.
+#[inline]
+fn small_sin_cos(x: Real) -> (Real, Real) {
+    if x.abs() > SERIES_ANGLE {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    // Horner's rule on the ratios of successive terms, `-x^2 / (k (k + 1))`.
+    let (mut sin, mut cos) = (1.0, 1.0);
+    for r in SIN_RATIOS.iter().rev() {
+        sin = 1.0 - x2 * r * sin;
+    }
+    for r in COS_RATIOS.iter().rev() {
+        cos = 1.0 - x2 * r * cos;
+    }
+    (x * sin, cos)
+}
+
+/// A turn about a [`StepMotion`]'s axis, kept as its sine and cosine: a walk along a
+/// [`RelativePath`] steps its turn by angle addition where each point would cost a sine
+/// and a cosine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Turn {
+    sin: Real,
+    cos: Real,
+}
+
+impl Turn {
+    /// No turn.
+    pub const IDENTITY: Turn = Turn { sin: 0.0, cos: 1.0 };
+
+    /// The turn by `angle` radians (right-handed about the axis).
+    #[inline]
+    pub fn by(angle: Real) -> Self {
+        let (sin, cos) = small_sin_cos(angle);
+        Self { sin, cos }
+    }
+
+    /// This turn followed by `other`: the turn by the sum of their angles, to rounding.
+    #[inline]
+    #[must_use]
+    pub fn then(self, other: Turn) -> Self {
+        Self {
+            sin: self.sin * other.cos + self.cos * other.sin,
+            cos: self.cos * other.cos - self.sin * other.sin,
+        }
+    }
+
+    /// The opposite turn.
+    #[inline]
+    #[must_use]
+    pub fn inverse(self) -> Self {
+        Self {
+            sin: -self.sin,
+            cos: self.cos,
+        }
+    }
+}
+
 /// A particle's straight world path, from `start` (world, metres) at `time` seconds into
 /// the step with `velocity` (m/s), for `duration` seconds, seen from the frame of a body
 /// moving by `motion`.
@@ -342,6 +445,53 @@ impl<'m> RelativePath<'m> {
         )
     }
 
+    /// The turn that takes world vectors at `s` seconds along the path back to the step's
+    /// start: by `-|w| (time + s)` radians.
+    #[inline]
+    pub fn turn_at(&self, s: Real) -> Turn {
+        Turn::by(-self.motion.angular_speed * (self.time + s))
+    }
+
+    /// The turn of [`RelativePath::turn_at`] over `span` seconds: `turn_at(s + span)` is
+    /// `turn_at(s).then(turn_over(span))` to rounding.
+    #[inline]
+    pub fn turn_over(&self, span: Real) -> Turn {
+        Turn::by(-self.motion.angular_speed * span)
+    }
+
+    /// [`RelativePath::at`], given `turn = turn_at(s)` (or the same turn to rounding).
+    #[inline]
+    pub fn at_turned(&self, s: Real, turn: Turn) -> Point {
+        let m = self.motion;
+        let u = self.offset + self.relative_velocity * s;
+        Point::from(m.start_inverse * m.rotate(&u, turn) + m.pivot.coords)
+    }
+
+    /// [`RelativePath::at`] and [`RelativePath::velocity_at`] together, given
+    /// `turn = turn_at(s)` (or the same turn to rounding).
+    #[inline]
+    pub fn at_with_velocity_turned(&self, s: Real, turn: Turn) -> (Point, Vector) {
+        let m = self.motion;
+        let u = self.offset + self.relative_velocity * s;
+        let w = self.relative_velocity - m.angular_velocity.cross(&u);
+        (
+            Point::from(m.start_inverse * m.rotate(&u, turn) + m.pivot.coords),
+            m.start_inverse * m.rotate(&w, turn),
+        )
+    }
+
+    /// The world position, `s` seconds along the path, of the body point `q` (body frame,
+    /// metres) and the world image of the body-frame vector `n`, given `turn = turn_at(s)`:
+    /// the maps of [`StepMotion::pose_at`] at `time + s` without building the pose.
+    #[inline]
+    pub fn to_world_turned(&self, s: Real, turn: Turn, q: &Point, n: &Vector) -> (Point, Vector) {
+        let m = self.motion;
+        let back = turn.inverse();
+        let a = m.rotate(&m.start_inverse.tr_mul(&(q - m.pivot)), back);
+        let b = m.rotate(&m.start_inverse.tr_mul(n), back);
+        (m.pivot_at(self.time + s) + a, b)
+    }
+
     /// The body-frame velocity of a body that does not turn, m/s: the path is then the
     /// straight line `at(0) + s * straight_velocity()`.
     #[inline]
@@ -359,10 +509,12 @@ impl<'m> RelativePath<'m> {
     }
 
     /// A bound on the path's speed in the body's frame over its duration, m/s:
-    /// `|r| + |w| (|d| + |r| duration)`.
+    /// `|r - w x d| + |w x r| duration`, since the speed at `s` is
+    /// `|r - w x d - s w x r|`. Exact at the start (up to a relative 1e-12 added for
+    /// rounding), where the bound of [`RelativePath::length_bound`] adds the speeds'
+    /// magnitudes.
     pub fn speed_bound(&self) -> Real {
-        let r = self.relative_velocity.norm();
-        r + self.motion.angular_speed * (self.offset.norm() + r * self.duration)
+        self.bounds().0
     }
 
     /// Whether `clearance` (metres) exceeds [`RelativePath::length_bound`], decided
@@ -402,12 +554,29 @@ impl<'m> RelativePath<'m> {
         (a * a + b * b) * (r2 + self.offset.norm_squared())
     }
 
-    /// A bound on the path's curvature term `|q''|`, m/s^2: `|w| (2 |r| + |w| (|d| + |r|
-    /// duration))`, from `q'' = R^T (w x (w x u) - 2 w x r)` with `u = d + r s`.
+    /// A bound on the path's curvature term `|q''|`, m/s^2:
+    /// `|w x (w x d) - 2 w x r| + |w| |w x r| duration`, from
+    /// `q'' = R^T (w x (w x u) - 2 w x r)` with `u = d + r s`. Exact at the start (up to
+    /// a relative 1e-12 added for rounding): only the motion across the axis bends the
+    /// path.
     pub fn acceleration_bound(&self) -> Real {
-        let r = self.relative_velocity.norm();
-        let w = self.motion.angular_speed;
-        w * (2.0 * r + w * (self.offset.norm() + r * self.duration))
+        self.bounds().1
+    }
+
+    /// [`RelativePath::speed_bound`] (m/s) and [`RelativePath::acceleration_bound`]
+    /// (m/s^2) together, sharing their cross products.
+    #[inline]
+    pub fn bounds(&self) -> (Real, Real) {
+        let w = &self.motion.angular_velocity;
+        let r = &self.relative_velocity;
+        let across = w.cross(r);
+        let turning = w.cross(&self.offset);
+        let across_norm = across.norm();
+        let speed = (r - turning).norm() + across_norm * self.duration;
+        let acceleration = (w.cross(&turning) - across * 2.0).norm()
+            + self.motion.angular_speed * across_norm * self.duration;
+        // A relative 1e-12 for rounding.
+        (speed * (1.0 + 1e-12), acceleration * (1.0 + 1e-12))
     }
 
     /// The number of equal pieces whose chords stay within `tolerance` metres of the path:
@@ -417,11 +586,19 @@ impl<'m> RelativePath<'m> {
     /// # Panics
     /// When `tolerance` is not positive: a broken invariant of the caller.
     pub fn pieces(&self, tolerance: Real) -> usize {
+        self.pieces_under(self.acceleration_bound(), tolerance)
+    }
+
+    /// [`RelativePath::pieces`] given the path's [`RelativePath::acceleration_bound`] `a`
+    /// (m/s^2), or any larger bound.
+    ///
+    /// # Panics
+    /// As [`RelativePath::pieces`].
+    pub fn pieces_under(&self, a: Real, tolerance: Real) -> usize {
         assert!(
             tolerance > 0.0,
             "chord tolerance must be positive, got {tolerance}"
         );
-        let a = self.acceleration_bound();
         if a == 0.0 {
             return 1;
         }
@@ -491,6 +668,19 @@ mod tests {
     }
 
     #[test]
+    fn series_sine_and_cosine_match_the_library() {
+        let mut worst: Real = 0.0;
+        for k in -4000..=4000 {
+            let x = 0.9 * k as Real / 4000.0;
+            let (s, c) = small_sin_cos(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        assert!(worst <= 4.0 * Real::EPSILON, "{worst}");
+        assert_eq!(small_sin_cos(0.0), (0.0, 1.0));
+        assert_eq!(small_sin_cos(2.0), 2.0_f64.sin_cos());
+    }
+
+    #[test]
     fn relative_path_is_the_body_frame_image_of_the_world_path() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         for _ in 0..200 {
@@ -500,8 +690,25 @@ mod tests {
             let t0 = rng.random_range(0.0..0.05);
             let path = RelativePath::new(&m, &p, &v, t0, 0.1);
             for s in [0.0, 0.03, 0.1] {
-                let q = m.pose_at(t0 + s).to_body(&(p + v * s));
+                let pose = m.pose_at(t0 + s);
+                let q = pose.to_body(&(p + v * s));
                 assert!((path.at(s) - q).norm() < 1e-12);
+                // The shortcuts a walk maps its contacts with.
+                assert!((m.body_point_at(&(p + v * s), t0 + s) - q).norm() < 1e-12);
+                let n = random_vector(&mut rng, 1.0);
+                let turn = path.turn_at(s);
+                let (x, world_n) = path.to_world_turned(s, turn, &q, &n);
+                assert!((x - pose.to_world(&q)).norm() < 1e-12);
+                assert!((world_n - pose.rotation * n).norm() < 1e-12);
+                // A turn stepped by angle addition, and the evaluations that take it.
+                let stepped = path.turn_at(0.0).then(path.turn_over(s));
+                assert!((stepped.sin - turn.sin).abs() < 1e-15 && (stepped.cos - turn.cos).abs() < 1e-15);
+                assert_eq!(path.at_turned(s, turn), path.at(s));
+                assert_eq!(
+                    path.at_with_velocity_turned(s, turn),
+                    (path.at(s), path.velocity_at(s))
+                );
+                assert_eq!(turn.then(turn.inverse()).sin.abs(), 0.0);
             }
         }
     }
@@ -559,6 +766,14 @@ mod tests {
                     "{numeric} vs {exact}"
                 );
                 assert!(exact.norm() <= path.speed_bound() * (1.0 + 1e-12));
+                let c = 1e-4;
+                let curvature = (path.at(s + c) - path.at(s) * 2.0 + path.at(s - c).coords) / (c * c);
+                let a = path.acceleration_bound();
+                assert!(
+                    curvature.norm() <= a * (1.0 + 1e-3) + 1e-3,
+                    "{} above {a}",
+                    curvature.norm()
+                );
             }
             let l = path.length_bound();
             for f in [0.5, 0.99, 1.01, 2.0] {

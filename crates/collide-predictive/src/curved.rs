@@ -11,11 +11,124 @@
 //! whose remaining path is short, where a normal error `d` moves the end by only about
 //! `2 d` times that path.
 
-use collide_core::math::{Real, Vector};
+use collide_core::math::{Point, Real, Vector};
 use sdf_grid::SdfGrid;
 
 use crate::cubic::Cubic;
 use crate::toi::HitCell;
+
+/// One cell's corrected field: its corners and, per axis, half the mean second difference
+/// `k`, so that the field at cell-local `t` is the trilinear blend of the corners minus
+/// `sum_a k_a t_a (1 - t_a)`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CorrectedCell {
+    /// The cell's lowest node per axis.
+    pub node: [usize; 3],
+    /// The 8 corner values, x fastest, metres.
+    pub corners: [Real; 8],
+    /// Half the mean second difference per axis, metres.
+    pub k: [Real; 3],
+}
+
+impl CorrectedCell {
+    /// The corrected field of the cell with lowest node `node` (linear index `base`) and
+    /// corner values `corners`; `None` where the second differences need nodes beyond the
+    /// grid.
+    pub(crate) fn new(grid: &SdfGrid, base: usize, node: [usize; 3], corners: [Real; 8]) -> Option<Self> {
+        let dims = grid.spec().dims();
+        for a in 0..3 {
+            if node[a] == 0 || node[a] + 3 > dims[a] {
+                return None;
+            }
+        }
+        let (sx, sy, sz) = (1, dims[0], dims[0] * dims[1]);
+        let values = grid.values();
+        // Every node read below lies in this window, which is checked once.
+        let lo = base - sz;
+        let w = &values[lo..base + 2 * sz + sy + sx + 1];
+        let at = |offset: usize| w[offset + sz];
+        let v = &corners;
+        // Per axis, the sum over the cell's four edges along it of
+        // `f(-1) - f(0) - f(1) + f(2)`, twice the mean of the second differences at its ends.
+        let edge = |s: usize, off: usize, c0: Real, c1: Real| w[sz + off - s] - c0 - c1 + at(off + 2 * s);
+        let dxx = edge(sx, 0, v[0], v[1])
+            + edge(sx, sy, v[2], v[3])
+            + edge(sx, sz, v[4], v[5])
+            + edge(sx, sz + sy, v[6], v[7]);
+        let dyy = edge(sy, 0, v[0], v[2])
+            + edge(sy, sx, v[1], v[3])
+            + edge(sy, sz, v[4], v[6])
+            + edge(sy, sz + sx, v[5], v[7]);
+        let dzz = edge(sz, 0, v[0], v[4])
+            + edge(sz, sx, v[1], v[5])
+            + edge(sz, sy, v[2], v[6])
+            + edge(sz, sy + sx, v[3], v[7]);
+        // Half the mean second difference per axis: the correction is `-k t (1 - t)`.
+        let k = [dxx * 0.0625, dyy * 0.0625, dzz * 0.0625];
+        Some(Self { node, corners, k })
+    }
+
+    /// The cell-local coordinates of `q` (metres, the grid's frame), each in `[0, 1)`;
+    /// `None` where `q` lies outside the cell. `origin` is the grid's origin and `inv_h`
+    /// is `1 / h`.
+    #[inline]
+    pub(crate) fn local(&self, origin: &Point, inv_h: Real, q: &Point) -> Option<[Real; 3]> {
+        let mut t = [0.0; 3];
+        for a in 0..3 {
+            t[a] = (q[a] - origin[a]) * inv_h - self.node[a] as Real;
+            if !(0.0..1.0).contains(&t[a]) {
+                return None;
+            }
+        }
+        Some(t)
+    }
+
+    /// The corrected field at cell-local `t`, metres.
+    #[inline]
+    pub(crate) fn value(&self, t: [Real; 3]) -> Real {
+        let v = &self.corners;
+        let l = |a: Real, b: Real, u: Real| a + u * (b - a);
+        let [tx, ty, tz] = t;
+        let (c00, c10) = (l(v[0], v[1], tx), l(v[2], v[3], tx));
+        let (c01, c11) = (l(v[4], v[5], tx), l(v[6], v[7], tx));
+        let k = &self.k;
+        l(l(c00, c10, ty), l(c01, c11, ty), tz)
+            - k[0] * (tx * (1.0 - tx))
+            - k[1] * (ty * (1.0 - ty))
+            - k[2] * (tz * (1.0 - tz))
+    }
+
+    /// The corrected field's gradient at cell-local `t` (world frame, dimensionless);
+    /// `inv_h` is `1 / h`.
+    #[inline]
+    pub(crate) fn gradient(&self, t: [Real; 3], inv_h: Real) -> Vector {
+        let v = &self.corners;
+        let k = &self.k;
+        let l = |a: Real, b: Real, u: Real| a + u * (b - a);
+        let [tx, ty, tz] = t;
+        let gx = l(
+            l(v[1] - v[0], v[3] - v[2], ty),
+            l(v[5] - v[4], v[7] - v[6], ty),
+            tz,
+        );
+        let gy = l(
+            l(v[2] - v[0], v[3] - v[1], tx),
+            l(v[6] - v[4], v[7] - v[5], tx),
+            tz,
+        );
+        let gz = l(
+            l(v[4] - v[0], v[5] - v[1], tx),
+            l(v[6] - v[2], v[7] - v[3], tx),
+            ty,
+        );
+        let g = Vector::new(
+            gx - k[0] * (1.0 - 2.0 * tx),
+            gy - k[1] * (1.0 - 2.0 * ty),
+            gz - k[2] * (1.0 - 2.0 * tz),
+        );
+        g * inv_h
+    }
+}
 
 /// The contact in `cell` on the corrected field's level set: the span parameter there
 /// (see [`HitCell`]) and the corrected field's gradient (world frame). `None` where the
@@ -30,36 +143,8 @@ pub(crate) fn corrected_contact(
     span: Real,
     inv_h: Real,
 ) -> Option<(Real, Vector)> {
-    let dims = grid.spec().dims();
-    for a in 0..3 {
-        if cell.node[a] == 0 || cell.node[a] + 3 > dims[a] {
-            return None;
-        }
-    }
-    let (sx, sy, sz) = (1, dims[0], dims[0] * dims[1]);
-    let values = grid.values();
-    // Every node read below lies in this window, which is checked once.
-    let lo = cell.base - sz;
-    let w = &values[lo..cell.base + 2 * sz + sy + sx + 1];
-    let at = |offset: usize| w[offset + sz];
-    let v = &cell.corners;
-    // Per axis, the sum over the cell's four edges along it of
-    // `f(-1) - f(0) - f(1) + f(2)`, twice the mean of the second differences at its ends.
-    let edge = |s: usize, off: usize, c0: Real, c1: Real| w[sz + off - s] - c0 - c1 + at(off + 2 * s);
-    let dxx = edge(sx, 0, v[0], v[1])
-        + edge(sx, sy, v[2], v[3])
-        + edge(sx, sz, v[4], v[5])
-        + edge(sx, sz + sy, v[6], v[7]);
-    let dyy = edge(sy, 0, v[0], v[2])
-        + edge(sy, sx, v[1], v[3])
-        + edge(sy, sz, v[4], v[6])
-        + edge(sy, sz + sx, v[5], v[7]);
-    let dzz = edge(sz, 0, v[0], v[4])
-        + edge(sz, sx, v[1], v[5])
-        + edge(sz, sy, v[2], v[6])
-        + edge(sz, sy + sx, v[3], v[7]);
-    // Half the mean second difference per axis: the correction is `-k t (1 - t)`.
-    let k = [dxx * 0.0625, dyy * 0.0625, dzz * 0.0625];
+    let field = CorrectedCell::new(grid, cell.base, cell.node, cell.corners)?;
+    let k = field.k;
     let mut c = cell.cubic.0;
     for a in 0..3 {
         let (x0, dx) = (cell.local[a].0, cell.local[a].1);
@@ -95,36 +180,13 @@ pub(crate) fn corrected_contact(
         return None;
     }
     let t: [Real; 3] = std::array::from_fn(|a| cell.local[a].0 + cell.local[a].1 * s);
-    let l = |a: Real, b: Real, u: Real| a + u * (b - a);
-    let [tx, ty, tz] = t;
-    let gx = l(
-        l(v[1] - v[0], v[3] - v[2], ty),
-        l(v[5] - v[4], v[7] - v[6], ty),
-        tz,
-    );
-    let gy = l(
-        l(v[2] - v[0], v[3] - v[1], tx),
-        l(v[6] - v[4], v[7] - v[5], tx),
-        tz,
-    );
-    let gz = l(
-        l(v[4] - v[0], v[5] - v[1], tx),
-        l(v[6] - v[2], v[7] - v[3], tx),
-        ty,
-    );
-    let g = Vector::new(
-        gx - k[0] * (1.0 - 2.0 * tx),
-        gy - k[1] * (1.0 - 2.0 * ty),
-        gz - k[2] * (1.0 - 2.0 * tz),
-    );
-    Some((s, g * inv_h))
+    Some((s, field.gradient(t, inv_h)))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::toi::first_hit;
-    use collide_core::math::Point;
     use rand::{Rng, SeedableRng};
     use sdf_grid::{FieldKind, GridSpec, Shape, generate::sample_shape};
 

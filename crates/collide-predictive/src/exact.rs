@@ -3,12 +3,12 @@
 
 use collide_core::math::{Point, Real, Vector};
 use collide_core::{
-    BodyKind, ParticleOutcome, RelativePath, StepContext, StepMotion, contact_response, unit_or_none,
+    BodyKind, ParticleOutcome, RelativePath, StepContext, StepMotion, Turn, contact_response, unit_or_none,
 };
 use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
-use crate::curved::corrected_contact;
+use crate::curved::{CorrectedCell, corrected_contact};
 use crate::normal::{tricubic, tricubic_jet};
 use crate::toi::{HitCell, first_hit, time_of_impact_within};
 
@@ -333,7 +333,9 @@ fn polish(
 /// `opts.curve_tolerance` cell sizes of it, each chord by the exact time of impact. A
 /// piece of the curve whose end clearances exceed what the curve can travel over it is
 /// clear without a walk. A contact found on a chord is moved onto the curve itself by
-/// Newton's method ([`refine_on_curve`]). At a contact the velocity relative to the
+/// Newton's method: on a solid with a short path left, against the contact cell's
+/// corrected field as on a still body ([`refine_on_cell`]), otherwise against the
+/// trilinear field ([`refine_on_curve`]). At a contact the velocity relative to the
 /// body's surface there is reflected with the body's restitution and friction, the
 /// surface velocity added back, and the rest of the step walked again from the contact
 /// (so the chords follow the new path). Chord ends lie on the true path, so the end point
@@ -365,7 +367,11 @@ pub(crate) fn resolve_curved(
     // Seconds into the step of `x`, and the particle in the body's frame then.
     let mut s = 0.0;
     let mut q = RelativePath::new(motion, &x, &v, 0.0, dt).at(0.0);
+    // The turn of the path's start (see `RelativePath::turn_at`).
+    let mut turn = Turn::IDENTITY;
     let mut phi = phi0;
+    // The field at the step's end in the body's frame, where the walk knows it.
+    let mut end_phi = None;
     if phi0 < level {
         let u = motion
             .start()
@@ -379,9 +385,13 @@ pub(crate) fn resolve_curved(
     loop {
         let remaining = dt - s;
         let path = RelativePath::new(motion, &x, &v, s, remaining);
-        let n = path.pieces(tolerance);
+        let (speed_bound, bend) = path.bounds();
+        let n = path.pieces_under(bend, tolerance);
+        // The chord ends' turns, stepped by angle addition: a rounding error each step
+        // where a sine and cosine would cost more than the rest of the point.
+        let step = path.turn_over(remaining / n as Real);
         // How fast the clearance can fall along the curve, metres per second.
-        let closing = lipschitz * path.speed_bound();
+        let closing = lipschitz * speed_bound;
         // Until when the curve is proven above the level by the last distance read on it.
         let clear_after = |time: Real, phi: Real| {
             let gap = phi - level - slack;
@@ -401,17 +411,19 @@ pub(crate) fn resolve_curved(
         // distance there.
         let mut a = Some(q);
         let mut a_time = 0.0;
+        let mut a_turn = turn;
         let mut phi_a = phi;
         let mut hit = None;
         for k in 1..=n {
             let b_time = remaining * (k as Real / n as Real);
+            let b_turn = a_turn.then(step);
             if b_time <= clear_until {
                 // Proven clear from the last distance read: no point of it is needed.
                 phi_a = known.1 - closing * (b_time - known.0);
-                (a, a_time) = (None, b_time);
+                (a, a_time, a_turn) = (None, b_time, b_turn);
                 continue;
             }
-            let b = path.at(b_time);
+            let b = path.at_turned(b_time, b_turn);
             let phi_b = grid.distance(&b);
             let span = b_time - a_time;
             // Every point of the curve between the chord's ends is within arc length `l`
@@ -423,38 +435,80 @@ pub(crate) fn resolve_curved(
             // The chord's start is only needed when the arc-length test does not settle it.
             let mut start = a;
             let clear = sum > closing * span || {
-                let from = *start.get_or_insert_with(|| path.at(a_time));
+                let from = *start.get_or_insert_with(|| path.at_turned(a_time, a_turn));
                 sum > lipschitz * ((b - from).norm() + 2.0 * tolerance)
             };
             if !clear {
-                let start = start.unwrap_or_else(|| path.at(a_time));
+                let start = start.unwrap_or_else(|| path.at_turned(a_time, a_turn));
                 let u = (b - start) / span;
-                if let Some(found) = first_hit(grid, &start, &u, u.norm(), span, level, 0.0, [phi_a, phi_b]) {
+                let speed = u.norm();
+                // On a solid the chord's root is only the start of the Newton steps on the
+                // curve, and is narrowed to rounding only where they fail.
+                let coarse = if smooth { CELL_ROOT } else { 0.0 };
+                if let Some(found) = first_hit(grid, &start, &u, speed, span, level, coarse, [phi_a, phi_b]) {
                     let guess = a_time + found.time;
                     // Forward, the curve may run on for at most half the level's depth
                     // before its own contact, so nothing it meets there can be crossed;
                     // backward, the chord was clear and the curve within the tolerance of it.
                     let ahead = span.min(0.5 * level / closing);
                     let window = (a_time, (guess + ahead).min(remaining));
-                    hit = Some(refine_on_curve(grid, &path, level, guess, window, h).unwrap_or((
-                        start + u * found.time,
-                        u,
-                        guess,
-                    )));
+                    let newton = CurveNewton {
+                        path: &path,
+                        level,
+                        window,
+                        anchor: (a_time, a_turn),
+                        bend,
+                        h,
+                    };
+                    // A short path left after the contact takes the contact cell's corrected
+                    // field, as on a still body.
+                    let near = smooth && (remaining - guess) * speed <= CELL_CONTACT_REACH * h;
+                    let on_cell = found
+                        .cell
+                        .as_ref()
+                        .filter(|_| near)
+                        .and_then(|c| refine_on_cell(grid, c, &newton, guess));
+                    let (contact, u, t, gradient) = on_cell
+                        .map(|(c, u, t, g)| (c, u, t, Some(g)))
+                        .or_else(|| refine_on_curve(grid, &newton, guess).map(|(c, u, t)| (c, u, t, None)))
+                        .unwrap_or_else(|| {
+                            let t = if coarse > 0.0 {
+                                time_of_impact_within(
+                                    grid,
+                                    &start,
+                                    &u,
+                                    speed,
+                                    span,
+                                    level,
+                                    0.0,
+                                    [phi_a, phi_b],
+                                )
+                                .unwrap_or(found.time)
+                            } else {
+                                found.time
+                            };
+                            (start + u * t, u, a_time + t, None)
+                        });
+                    hit = Some((contact, u, t, gradient, a_turn.then(path.turn_over(t - a_time))));
                     break;
                 }
             }
-            (a, a_time, phi_a, known) = (Some(b), b_time, phi_b, (b_time, phi_b));
+            (a, a_time, a_turn, phi_a, known) = (Some(b), b_time, b_turn, phi_b, (b_time, phi_b));
             clear_until = clear_after(b_time, phi_b);
         }
-        let Some((contact, u, t_hit)) = hit else {
+        let Some((contact, u, t_hit, gradient, contact_turn)) = hit else {
             // The free path's end, in the world: the expression a path without contact
             // ends at.
             x += v * remaining;
+            // Its field, read as the last chord's end, or proven above the level.
+            end_phi = if known.0 < remaining {
+                Some(Real::INFINITY)
+            } else {
+                Some(known.1).filter(|phi| *phi > Real::NEG_INFINITY)
+            };
             break;
         };
         let at = s + t_hit;
-        let pose = motion.pose_at(at);
         if out.contacts >= opts.max_bounces {
             // Stay at the last contact point, carried with the body to the step's end.
             out.bounce_limit_reached = true;
@@ -463,12 +517,10 @@ pub(crate) fn resolve_curved(
             v = motion.point_velocity(&x, dt);
             break;
         }
-        let normal = contact_normal(grid, smooth, &contact, &u, None);
-        let world_contact = pose.to_world(&contact);
-        let surface = motion.point_velocity(&world_contact, at);
-        let world_normal = pose.rotation * normal;
-        v = contact_response(&(v - surface), &world_normal, ctx.restitution, ctx.friction) + surface;
-        q = contact + normal * margin;
+        let normal = contact_normal(grid, smooth, &contact, &u, gradient);
+        // The particle leaves the contact along the normal, by `lift` metres.
+        let mut lift = margin;
+        q = contact + normal * lift;
         phi = Real::NEG_INFINITY;
         for _ in 0..4 {
             let d = grid.distance(&q);
@@ -476,56 +528,126 @@ pub(crate) fn resolve_curved(
                 phi = d;
                 break;
             }
-            q += normal * (level - d + margin);
+            let push = level - d + margin;
+            q += normal * push;
+            lift += push;
         }
-        x = pose.to_world(&q);
+        let (world_q, world_normal) = path.to_world_turned(t_hit, contact_turn, &q, &normal);
+        let world_contact = world_q - world_normal * lift;
+        let surface = motion.point_velocity(&world_contact, at);
+        v = contact_response(&(v - surface), &world_normal, ctx.restitution, ctx.friction) + surface;
+        x = world_q;
         s = at;
+        turn = contact_turn;
         out.contacts += 1;
     }
     *position = x;
     *velocity = v;
     if out.contacts > 0 || out.projected {
-        out.residual_penetration = ctx.penetration_at(&motion.pose_at(dt).to_body(&x));
+        out.residual_penetration = match end_phi {
+            Some(phi) => (level - phi).max(0.0),
+            None => ctx.penetration_at(&motion.body_point_at(&x, dt)),
+        };
     }
     out
 }
 
-/// The contact of a curved path with the level set near a contact found on one of its
-/// chords: Newton's method on `phi(path(s)) - level` from `guess` (seconds along the
-/// path), kept in `window`. Returns the contact (body frame), the path's velocity there
-/// and its time; `None` where the path does not approach the level set there (it passes
-/// the chord's contact without touching, or grazes it too flatly to settle), and the
-/// caller keeps the chord's contact, which lies within the chord tolerance of the curve.
+/// Newton's method for the contact of a curved path with the level set near a contact
+/// found on one of its chords: steps on `phi(path(s)) - level` from a guess (seconds
+/// along the path), kept in `window`.
 ///
 /// A chord within the tolerance `e` of the curve meets the level set at most `e` from it,
 /// but at a flat incidence of cosine `c` up to about `e / c` from the curve's own contact
 /// along the path; on a turning body the response taken there turns with it.
+struct CurveNewton<'p, 'm> {
+    path: &'p RelativePath<'m>,
+    /// The level, metres.
+    level: Real,
+    /// Seconds along the path the steps must stay in.
+    window: (Real, Real),
+    /// A time on the path (seconds) and its turn, from which the steps' turns are taken.
+    anchor: (Real, Turn),
+    /// The path's curvature bound, m/s^2.
+    bend: Real,
+    /// Cell size, metres.
+    h: Real,
+}
+
+impl CurveNewton<'_, '_> {
+    /// The steps from `guess` on the field `field` (value in metres and gradient, body
+    /// frame, at a body point; `None` where it has none there). Returns the contact (body
+    /// frame), the path's velocity there, its time, and the field's gradient at the last
+    /// point read; `None` where the path does not approach the level set there (it passes
+    /// the chord's contact without touching, or grazes it too flatly to settle), or the
+    /// field ends, and the caller falls back.
+    ///
+    /// The steps end once one moves under 1e-9 h, or once the quadratic convergence from
+    /// the step before puts the next below that. Either way that step is taken along the
+    /// tangent, which the curve leaves by at most `bend ds^2 / 2`, required below 1e-9 h as
+    /// well; the gradient returned moved by the Hessian times that step.
+    fn solve(
+        &self,
+        guess: Real,
+        mut field: impl FnMut(&Point) -> Option<(Real, Vector)>,
+    ) -> Option<(Point, Vector, Real, Vector)> {
+        let path = self.path;
+        let tol = 1e-9 * self.h;
+        let mut last = Real::INFINITY;
+        let mut s = guess;
+        for _ in 0..8 {
+            let turn = self.anchor.1.then(path.turn_over(s - self.anchor.0));
+            let (q, u) = path.at_with_velocity_turned(s, turn);
+            let (value, g) = field(&q)?;
+            let slope = g.dot(&u);
+            // A NaN slope fails this test too.
+            if slope.is_nan() || slope >= 0.0 {
+                return None;
+            }
+            let ds = -(value - self.level) / slope;
+            s += ds;
+            if !(s >= self.window.0 && s <= self.window.1) {
+                return None;
+            }
+            let step = (ds * u.norm()).abs();
+            if step <= tol || (step * step * step <= tol * last * last && self.bend * ds * ds <= 2.0 * tol) {
+                return Some((q + u * ds, u, s, g));
+            }
+            last = step;
+        }
+        None
+    }
+}
+
+/// The contact on the trilinear field's level set ([`CurveNewton`]).
 fn refine_on_curve(
     grid: &SdfGrid,
-    path: &RelativePath<'_>,
-    level: Real,
+    newton: &CurveNewton<'_, '_>,
     guess: Real,
-    window: (Real, Real),
-    h: Real,
 ) -> Option<(Point, Vector, Real)> {
-    let mut s = guess;
-    for _ in 0..8 {
-        let q = path.at(s);
-        let u = path.velocity_at(s);
-        let jet = grid.distance_and_gradient(&q);
-        let slope = jet.gradient.dot(&u);
-        // A NaN slope fails this test too.
-        if slope.is_nan() || slope >= 0.0 {
-            return None;
-        }
-        let ds = -(jet.distance - level) / slope;
-        s += ds;
-        if !(s >= window.0 && s <= window.1) {
-            return None;
-        }
-        if (ds * u.norm()).abs() <= 1e-9 * h {
-            return Some((path.at(s), path.velocity_at(s), s));
-        }
-    }
-    None
+    newton
+        .solve(guess, |q| {
+            let jet = grid.distance_and_gradient(q);
+            Some((jet.distance, jet.gradient))
+        })
+        .map(|(c, u, t, _)| (c, u, t))
+}
+
+/// The contact on a solid, against the corrected field of the chord's contact cell
+/// ([`CorrectedCell`]): the level set a still body's short-path contacts take, and the
+/// corrected field's gradient there (body frame) for the normal, from the cell's own
+/// nodes. `None` also where the cell lacks the nodes of its second differences or the
+/// curve leaves the cell.
+fn refine_on_cell(
+    grid: &SdfGrid,
+    cell: &HitCell,
+    newton: &CurveNewton<'_, '_>,
+    guess: Real,
+) -> Option<(Point, Vector, Real, Vector)> {
+    let field = CorrectedCell::new(grid, cell.base, cell.node, cell.corners)?;
+    let origin = grid.spec().origin();
+    let inv_h = 1.0 / newton.h;
+    newton.solve(guess, |q| {
+        let t = field.local(&origin, inv_h, q)?;
+        Some((field.value(t), field.gradient(t, inv_h)))
+    })
 }

@@ -71,9 +71,13 @@
 //! rotated to the world, the velocity relative to the surface point,
 //! `v - (v_b + w x (x - c))`, is reflected with restitution and friction, the surface
 //! velocity is added back, and the rest of the step is walked again from the contact.
-//! Chord ends lie on the true path, so a free particle ends exactly where it would, and no
-//! point the walk accepts lies across a shell. On a turning solid the contact is the
-//! trilinear one (no polish), whose offset from a curved surface is at most `h^2 / (4 r)`. The paper
+//! Chord ends lie on the true path (their turns are stepped by angle addition, to a
+//! rounding error a step), so a free particle ends exactly where it would, and no point
+//! the walk accepts lies across a shell. On a turning solid with at most four cells of
+//! path left after the contact, the Newton steps run on the contact cell's corrected field
+//! (the still body's short-path contact, with its second-order normal); otherwise on the
+//! trilinear field, whose offset from a curved surface is at most `h^2 / (4 r)`, with the
+//! tricubic normal. The paper
 //! variant resolves the single chord from the particle's start to its end relative to the
 //! body (its method on the linearised relative motion).
 //!
