@@ -339,12 +339,15 @@ fn small_sin_cos(x: Real) -> (Real, Real) {
         return x.sin_cos();
     }
     let x2 = x * x;
+    // Below 0.02 rad (a chord's turn, mostly) the series through `x^7` and `x^8` leave
+    // out under 1e-20 of the values.
+    let terms = if x.abs() <= 0.02 { 4 } else { SIN_RATIOS.len() };
     // Horner's rule on the ratios of successive terms, `-x^2 / (k (k + 1))`.
     let (mut sin, mut cos) = (1.0, 1.0);
-    for r in SIN_RATIOS.iter().rev() {
+    for r in SIN_RATIOS[..terms].iter().rev() {
         sin = 1.0 - x2 * r * sin;
     }
-    for r in COS_RATIOS.iter().rev() {
+    for r in COS_RATIOS[..terms].iter().rev() {
         cos = 1.0 - x2 * r * cos;
     }
     (x * sin, cos)
@@ -671,7 +674,8 @@ mod tests {
     fn series_sine_and_cosine_match_the_library() {
         let mut worst: Real = 0.0;
         for k in -4000..=4000 {
-            let x = 0.9 * k as Real / 4000.0;
+            // Dense about the switch at 0.02 rad as well.
+            let x = 0.9 * k as Real / 4000.0 + if k % 2 == 0 { 0.0 } else { 0.02 * k as Real / 4000.0 };
             let (s, c) = small_sin_cos(x);
             worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
         }

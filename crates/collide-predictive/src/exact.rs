@@ -356,6 +356,7 @@ pub(crate) fn resolve_curved(
     let h = ctx.cell_size;
     let margin = opts.contact_margin * h;
     let tolerance = opts.curve_tolerance * h;
+    let inv_h = 1.0 / h;
     let lipschitz = ctx.lipschitz * (1.0 + 1e-9);
     // Rounding in the distances read, as the pass's cull allows for.
     let slack = 1e-12 * h;
@@ -489,14 +490,15 @@ pub(crate) fn resolve_curved(
                             };
                             (start + u * t, u, a_time + t, None)
                         });
-                    hit = Some((contact, u, t, gradient, a_turn.then(path.turn_over(t - a_time))));
+                    let turn = a_turn.then(path.turn_over(t - a_time));
+                    hit = Some((contact, u, t, gradient, turn, found.cell));
                     break;
                 }
             }
             (a, a_time, a_turn, phi_a, known) = (Some(b), b_time, b_turn, phi_b, (b_time, phi_b));
             clear_until = clear_after(b_time, phi_b);
         }
-        let Some((contact, u, t_hit, gradient, contact_turn)) = hit else {
+        let Some((contact, u, t_hit, gradient, contact_turn, cell)) = hit else {
             // The free path's end, in the world: the expression a path without contact
             // ends at.
             x += v * remaining;
@@ -522,8 +524,13 @@ pub(crate) fn resolve_curved(
         let mut lift = margin;
         q = contact + normal * lift;
         phi = Real::NEG_INFINITY;
-        for _ in 0..4 {
-            let d = grid.distance(&q);
+        for k in 0..4 {
+            // The first read most often lies in the contact cell, whose corners are known.
+            let d = cell
+                .as_ref()
+                .filter(|_| k == 0)
+                .and_then(|c| distance_in_cell(grid, c, inv_h, &q))
+                .unwrap_or_else(|| grid.distance(&q));
             if d >= level {
                 phi = d;
                 break;
@@ -592,7 +599,8 @@ impl CurveNewton<'_, '_> {
     ) -> Option<(Point, Vector, Real, Vector)> {
         let path = self.path;
         let tol = 1e-9 * self.h;
-        let mut last = Real::INFINITY;
+        // No step yet to measure the convergence by.
+        let mut last = 0.0;
         let mut s = guess;
         for _ in 0..8 {
             let turn = self.anchor.1.then(path.turn_over(s - self.anchor.0));
