@@ -80,6 +80,44 @@ pub enum SdfError {
         /// Number of vertices.
         vertex_count: usize,
     },
+    /// A mesh asked to bound a solid that is not closed and consistently oriented.
+    #[error(
+        "the mesh is open ({boundary_edges} boundary edges, {non_manifold_edges} non-manifold, \
+         {misoriented_edges} misoriented) and bounds no solid; a shell takes its mass from its area"
+    )]
+    OpenMesh {
+        /// Edges used by one triangle only.
+        boundary_edges: usize,
+        /// Edges used by more than two triangles.
+        non_manifold_edges: usize,
+        /// Edges whose two triangles traverse it in the same direction.
+        misoriented_edges: usize,
+    },
+    /// A solid whose volume is zero or cannot be told from rounding: it has no mass to
+    /// distribute.
+    #[error("{what} encloses no volume ({volume} m^3)")]
+    NoVolume {
+        /// Which input.
+        what: &'static str,
+        /// The volume found, m³.
+        volume: f64,
+    },
+    /// A quantity that must be a positive finite number, such as a density or a thickness.
+    #[error("{what} must be a positive finite number, got {value}")]
+    NotPositive {
+        /// Which quantity, with its unit.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A question this input cannot answer, such as the mass of an unbounded shape.
+    #[error("{what} is unsupported: {why}")]
+    Unsupported {
+        /// What was asked of which input.
+        what: &'static str,
+        /// Why it has no answer, and what to do instead.
+        why: &'static str,
+    },
     /// A mesh file that could not be parsed.
     #[error("malformed {format} mesh: {message}")]
     MalformedMesh {

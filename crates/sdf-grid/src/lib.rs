@@ -6,6 +6,7 @@
 //! they never return NaN for finite points outside the grid. Generators ([`generate`])
 //! fill a grid from an analytic [`Shape`] by exact sampling, or from a triangle mesh by an
 //! exact narrow band around the surface followed by the fast sweeping method for the rest.
+//! [`mass`] gives a body's volume, centroid and inertia from its mesh, shape or grid.
 //!
 //! The crate knows nothing about particles or time steps, and it opens no files: mesh and
 //! cache codecs read from and write to any `std::io` stream.
@@ -27,6 +28,7 @@ pub mod error;
 pub mod generate;
 pub mod geometry;
 pub mod grid;
+pub mod mass;
 pub mod math;
 pub mod mesh;
 pub mod query;
@@ -35,6 +37,7 @@ pub mod shape;
 pub use error::{Result, SdfError};
 pub use geometry::{Geometry, Side, Surface};
 pub use grid::{DEFAULT_MEMORY_LIMIT, FieldKind, GridSpec, SdfGrid};
+pub use mass::{MassProperties, PrincipalInertia, RigidMass};
 pub use mesh::{MeshReport, TriMesh};
 pub use query::DistanceGradient;
 pub use shape::Shape;

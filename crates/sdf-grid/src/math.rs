@@ -8,6 +8,8 @@ pub type Real = f64;
 pub type Point = na::Point3<Real>;
 /// A vector in world coordinates (displacement in metres, or a unit normal).
 pub type Vector = na::Vector3<Real>;
+/// A 3×3 matrix in world coordinates, such as an inertia tensor.
+pub type Matrix3 = na::Matrix3<Real>;
 
 /// An axis-aligned box in world coordinates, metres.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
