@@ -7,4 +7,5 @@ mod common;
 mod invariants;
 mod moving;
 mod moving_accuracy;
+mod reaction;
 mod table1;

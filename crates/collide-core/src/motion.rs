@@ -675,7 +675,12 @@ mod tests {
         let mut worst: Real = 0.0;
         for k in -4000..=4000 {
             // Dense about the switch at 0.02 rad as well.
-            let x = 0.9 * k as Real / 4000.0 + if k % 2 == 0 { 0.0 } else { 0.02 * k as Real / 4000.0 };
+            let x = 0.9 * k as Real / 4000.0
+                + if k % 2 == 0 {
+                    0.0
+                } else {
+                    0.02 * k as Real / 4000.0
+                };
             let (s, c) = small_sin_cos(x);
             worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
         }

@@ -114,6 +114,16 @@ pub struct PassReport {
     /// Largest `thickness - phi` over final positions, metres (0 when none is inside),
     /// as measured by the mode on the interpolated field.
     pub max_residual_penetration: Real,
+    /// The particles' change of momentum in the pass per unit particle mass, m/s summed
+    /// over particles (world): `sum (v_end - v_start)`. Times the particle mass it is
+    /// minus the impulse the body took (N s). Particles without contact add nothing.
+    pub momentum_change: Vector,
+    /// The particles' change of angular momentum about the world origin in the pass per
+    /// unit particle mass, m^2/s summed over particles: `sum (x_end x v_end - x_start x
+    /// v_start)`. A free flight leaves it unchanged, so it is the moment of the contact
+    /// impulses (and of any position the mode corrected); times the particle mass it is
+    /// minus the angular impulse the body took about the origin (N m s).
+    pub angular_momentum_change: Vector,
 }
 
 impl PassReport {
@@ -128,15 +138,24 @@ impl PassReport {
         self.bounce_limit_reached += other.bounce_limit_reached;
         self.skipped_non_finite += other.skipped_non_finite;
         self.max_residual_penetration = self.max_residual_penetration.max(other.max_residual_penetration);
+        self.momentum_change += other.momentum_change;
+        self.angular_momentum_change += other.angular_momentum_change;
     }
 
+    /// Adds one particle's outcome, given its state before (`p0`, `v0`) and after (`p`,
+    /// `v`) the mode resolved it.
     #[inline]
-    fn add(&mut self, o: &ParticleOutcome) {
+    fn add(&mut self, o: &ParticleOutcome, (p0, v0): (&Point, &Vector), (p, v): (&Point, &Vector)) {
         self.hits += usize::from(o.contacts > 0);
         self.bounces += o.contacts as usize;
         self.projected += usize::from(o.projected);
         self.bounce_limit_reached += usize::from(o.bounce_limit_reached);
         self.max_residual_penetration = self.max_residual_penetration.max(o.residual_penetration);
+        // A particle the mode left on its free path exchanged nothing with the body.
+        if o.contacts > 0 || o.projected {
+            self.momentum_change += v - v0;
+            self.angular_momentum_change += p.coords.cross(v) - p0.coords.cross(v0);
+        }
     }
 }
 
@@ -409,13 +428,14 @@ pub fn resolve_one<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
+    let start = (*p, *v);
     let o = mode.resolve_particle(ctx, phi, p, v);
     debug_assert!(
         p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
         "{} produced NaN",
         mode.name()
     );
-    report.add(&o);
+    report.add(&o, (&start.0, &start.1), (p, v));
     o.contacts
 }
 
@@ -476,13 +496,14 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
+    let start = (*p, *v);
     let o = mode.resolve_moving_particle(ctx, motion, &path, phi, p, v);
     debug_assert!(
         p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
         "{} produced NaN against a moving body",
         mode.name()
     );
-    report.add(&o);
+    report.add(&o, (&start.0, &start.1), (p, v));
     o.contacts
 }
 
