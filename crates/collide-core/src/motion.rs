@@ -341,16 +341,24 @@ fn small_sin_cos(x: Real) -> (Real, Real) {
     let x2 = x * x;
     // Below 0.02 rad (a chord's turn, mostly) the series through `x^7` and `x^8` leave
     // out under 1e-20 of the values.
-    let terms = if x.abs() <= 0.02 { 4 } else { SIN_RATIOS.len() };
-    // Horner's rule on the ratios of successive terms, `-x^2 / (k (k + 1))`.
-    let (mut sin, mut cos) = (1.0, 1.0);
-    for r in SIN_RATIOS[..terms].iter().rev() {
-        sin = 1.0 - x2 * r * sin;
-    }
-    for r in COS_RATIOS[..terms].iter().rev() {
-        cos = 1.0 - x2 * r * cos;
-    }
+    let (sin, cos) = if x.abs() <= 0.02 {
+        (horner::<4>(x2, &SIN_RATIOS), horner::<4>(x2, &COS_RATIOS))
+    } else {
+        (horner::<8>(x2, &SIN_RATIOS), horner::<8>(x2, &COS_RATIOS))
+    };
     (x * sin, cos)
+}
+
+/// `1 - x2 r_0 (1 - x2 r_1 (1 - ...))` over the first `N` ratios: the series whose
+/// successive terms have the ratios `-x2 r_k`, by Horner's rule (a fixed count, which
+/// the compiler unrolls).
+#[inline(always)]
+fn horner<const N: usize>(x2: Real, ratios: &[Real; 8]) -> Real {
+    let mut sum = 1.0;
+    for k in (0..N).rev() {
+        sum = 1.0 - x2 * ratios[k] * sum;
+    }
+    sum
 }
 
 /// A turn about a [`StepMotion`]'s axis, kept as its sine and cosine: a walk along a

@@ -428,6 +428,20 @@ pub fn resolve_one<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
+    resolve_counted(mode, ctx, phi, p, v, report)
+}
+
+// Out of line, so that the cull above, which settles most particles, stays small enough
+// to inline into the pass's loop.
+#[inline(never)]
+fn resolve_counted<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    phi: Real,
+    p: &mut Point,
+    v: &mut Vector,
+    report: &mut PassReport,
+) -> u32 {
     let start = (*p, *v);
     let o = mode.resolve_particle(ctx, phi, p, v);
     debug_assert!(
@@ -496,8 +510,23 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
+    resolve_moving_counted(mode, ctx, motion, &path, phi, p, v, report)
+}
+
+/// [`resolve_counted`] against a moving body.
+#[inline(never)]
+fn resolve_moving_counted<M: CollisionMode + ?Sized>(
+    mode: &M,
+    ctx: &StepContext<'_>,
+    motion: &StepMotion,
+    path: &RelativePath<'_>,
+    phi: Real,
+    p: &mut Point,
+    v: &mut Vector,
+    report: &mut PassReport,
+) -> u32 {
     let start = (*p, *v);
-    let o = mode.resolve_moving_particle(ctx, motion, &path, phi, p, v);
+    let o = mode.resolve_moving_particle(ctx, motion, path, phi, p, v);
     debug_assert!(
         p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
         "{} produced NaN against a moving body",
