@@ -55,17 +55,18 @@ fn local_dependencies(manifest: &str, local: &[&str]) -> Vec<String> {
 }
 
 /// Every crate depends only on crates of a lower layer: the two bottom crates on none of
-/// ours, the collision modes and the fluid's walls on the contract below them, `scene`
-/// on those, the studies on `scene`, the tool on the studies.
+/// ours, the collision modes, the rigid body and the fluid's walls on the contract below
+/// them, `scene` on those, the studies on `scene`, the tool on the studies.
 #[test]
 fn crates_depend_only_downwards() {
-    let layers: [(&str, u32); 9] = [
+    let layers: [(&str, u32); 10] = [
         ("sdf-grid", 0),
         ("sph-core", 0),
         ("collide-core", 1),
         ("collide-penetration", 2),
         ("collide-predictive", 2),
         ("fluid-walls", 2),
+        ("rigid", 2),
         ("scene", 3),
         ("harness", 4),
         ("thinwall", 5),
@@ -96,6 +97,13 @@ fn crates_depend_only_downwards() {
         deps.iter()
             .all(|d| ["sdf-grid", "sph-core", "collide-core"].contains(&d.as_str())),
         "fluid-walls names no collision mode: {deps:?}"
+    );
+    let rigid = std::fs::read_to_string(root().join("crates/rigid/Cargo.toml")).unwrap();
+    let deps = local_dependencies(&rigid, &names);
+    assert!(
+        deps.iter()
+            .all(|d| ["sdf-grid", "collide-core"].contains(&d.as_str())),
+        "rigid knows no particles or fluids: {deps:?}"
     );
 }
 
