@@ -142,19 +142,43 @@ impl PassReport {
         self.angular_momentum_change += other.angular_momentum_change;
     }
 
-    /// Adds one particle's outcome, given its state before (`p0`, `v0`) and after (`p`,
-    /// `v`) the mode resolved it.
+    /// Adds one particle's resolution.
     #[inline]
-    fn add(&mut self, o: &ParticleOutcome, (p0, v0): (&Point, &Vector), (p, v): (&Point, &Vector)) {
+    fn add(&mut self, r: &Resolved) {
+        let o = &r.outcome;
         self.hits += usize::from(o.contacts > 0);
         self.bounces += o.contacts as usize;
         self.projected += usize::from(o.projected);
         self.bounce_limit_reached += usize::from(o.bounce_limit_reached);
         self.max_residual_penetration = self.max_residual_penetration.max(o.residual_penetration);
+        self.momentum_change += r.momentum_change;
+        self.angular_momentum_change += r.angular_momentum_change;
+    }
+}
+
+/// One particle as a mode resolved it: its outcome and what it exchanged with the body,
+/// per unit mass (see [`PassReport::momentum_change`]).
+struct Resolved {
+    outcome: ParticleOutcome,
+    momentum_change: Vector,
+    angular_momentum_change: Vector,
+}
+
+impl Resolved {
+    /// The resolution of a particle whose state was (`p0`, `v0`) before the mode and is
+    /// (`p`, `v`) after it.
+    #[inline]
+    fn new(outcome: ParticleOutcome, (p0, v0): (Point, Vector), p: &Point, v: &Vector) -> Self {
         // A particle the mode left on its free path exchanged nothing with the body.
-        if o.contacts > 0 || o.projected {
-            self.momentum_change += v - v0;
-            self.angular_momentum_change += p.coords.cross(v) - p0.coords.cross(v0);
+        let (momentum_change, angular_momentum_change) = if outcome.contacts > 0 || outcome.projected {
+            (v - v0, p.coords.cross(v) - p0.coords.cross(&v0))
+        } else {
+            (Vector::zeros(), Vector::zeros())
+        };
+        Self {
+            outcome,
+            momentum_change,
+            angular_momentum_change,
         }
     }
 }
@@ -428,11 +452,14 @@ pub fn resolve_one<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
-    resolve_counted(mode, ctx, phi, p, v, report)
+    let r = resolve_counted(mode, ctx, phi, p, v);
+    report.add(&r);
+    r.outcome.contacts
 }
 
-// Out of line, so that the cull above, which settles most particles, stays small enough
-// to inline into the pass's loop.
+// Out of line, and handing back its counts rather than adding them to the report, so
+// that the cull above, which settles most particles, inlines into the pass's loop with
+// the report in registers.
 #[inline(never)]
 fn resolve_counted<M: CollisionMode + ?Sized>(
     mode: &M,
@@ -440,8 +467,7 @@ fn resolve_counted<M: CollisionMode + ?Sized>(
     phi: Real,
     p: &mut Point,
     v: &mut Vector,
-    report: &mut PassReport,
-) -> u32 {
+) -> Resolved {
     let start = (*p, *v);
     let o = mode.resolve_particle(ctx, phi, p, v);
     debug_assert!(
@@ -449,8 +475,7 @@ fn resolve_counted<M: CollisionMode + ?Sized>(
         "{} produced NaN",
         mode.name()
     );
-    report.add(&o, (&start.0, &start.1), (p, v));
-    o.contacts
+    Resolved::new(o, start, p, v)
 }
 
 /// [`resolve_one`] for a moving body: the same checks, with the distance read in the
@@ -510,7 +535,9 @@ fn resolve_one_moving<M: CollisionMode + ?Sized>(
         report.culled += 1;
         return 0;
     }
-    resolve_moving_counted(mode, ctx, motion, &path, phi, p, v, report)
+    let r = resolve_moving_counted(mode, ctx, motion, &path, phi, p, v);
+    report.add(&r);
+    r.outcome.contacts
 }
 
 /// [`resolve_counted`] against a moving body.
@@ -523,8 +550,7 @@ fn resolve_moving_counted<M: CollisionMode + ?Sized>(
     phi: Real,
     p: &mut Point,
     v: &mut Vector,
-    report: &mut PassReport,
-) -> u32 {
+) -> Resolved {
     let start = (*p, *v);
     let o = mode.resolve_moving_particle(ctx, motion, path, phi, p, v);
     debug_assert!(
@@ -532,8 +558,7 @@ fn resolve_moving_counted<M: CollisionMode + ?Sized>(
         "{} produced NaN against a moving body",
         mode.name()
     );
-    report.add(&o, (&start.0, &start.1), (p, v));
-    o.contacts
+    Resolved::new(o, start, p, v)
 }
 
 /// The provided [`CollisionMode::resolve_moving_particle`]: the step's chord in the
