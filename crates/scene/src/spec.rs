@@ -609,12 +609,22 @@ impl LoadedScene {
     /// back into the same scene.
     ///
     /// # Errors
-    /// [`SceneError::Invalid`] for a step that is not positive and finite, or that would
-    /// take more than [`MAX_STEPS`] steps over the duration.
+    /// [`SceneError::Invalid`] naming the scene and `time_step.fixed` for a step that is
+    /// not positive and finite, that is outside the range a scene file may give it (with
+    /// the value and the range, as loading says), or that would take more than
+    /// [`MAX_STEPS`] steps over the duration.
     pub fn with_step_and_mode(&self, dt: Real, mode: Mode) -> Result<Self> {
         let invalid =
             |message: String| SceneError::invalid_field(self.source.display(), "time_step.fixed", message);
         let step = Positive::try_from(dt).map_err(invalid)?;
+        let mut scene = self.scene.clone();
+        scene.time_step = TimeStepDesc::Fixed(step);
+        scene.collision = mode;
+        scene.output.formats.clear();
+        scene.output.checkpoint = false;
+        // The same ranges as a scene file's step: a study's ladder is held to them too.
+        check_ranges(&scene)
+            .map_err(|(field, message)| SceneError::invalid_field(self.source.display(), field, message))?;
         let steps = self.scene.duration.0 / dt;
         if steps > MAX_STEPS {
             return Err(invalid(format!(
@@ -622,11 +632,6 @@ impl LoadedScene {
                 self.scene.duration.0
             )));
         }
-        let mut scene = self.scene.clone();
-        scene.time_step = TimeStepDesc::Fixed(step);
-        scene.collision = mode;
-        scene.output.formats.clear();
-        scene.output.checkpoint = false;
         let text = serde_json::to_string_pretty(&scene).map_err(|e| invalid(e.to_string()))?;
         Ok(Self {
             scene,
@@ -958,13 +963,39 @@ mod tests {
         assert_eq!(v.scene.bodies, s.scene.bodies);
         let back = load(&v.text).unwrap();
         assert_eq!(back.scene, v.scene, "the text is the variant");
-        for bad in [0.0, -1.0, Real::NAN, 1e-12] {
-            let e = s
-                .with_step_and_mode(bad, Mode::Predictive)
-                .unwrap_err()
-                .to_string();
-            assert!(e.contains("time_step.fixed"), "{e}");
-        }
+    }
+
+    #[rstest::rstest]
+    #[case::zero(0.0, "expected a finite number > 0, got 0")]
+    #[case::negative(-1.0, "expected a finite number > 0, got -1")]
+    #[case::not_a_number(Real::NAN, "expected a finite number > 0, got NaN")]
+    #[case::too_many_steps(1e-12, "steps for 0.1 s; at most 1e8 are allowed")]
+    #[case::past_the_duration(0.5, "0.5 is out of range: accepted at most 0.1 s (the duration)")]
+    #[case::huge(1e308, "1e308 is out of range: accepted at most 0.1 s (the duration)")]
+    fn a_study_variant_is_held_to_the_step_range(#[case] dt: Real, #[case] needle: &str) {
+        let s = load(GOOD).unwrap();
+        let e = s
+            .with_step_and_mode(dt, Mode::Predictive)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("scene.json: field `time_step.fixed`: ") && e.contains(needle),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_study_variant_of_a_long_scene_is_held_to_the_longest_step() {
+        let s = load(&GOOD.replace(r#""duration": 0.1"#, r#""duration": 100"#)).unwrap();
+        let e = s
+            .with_step_and_mode(20.0, Mode::Predictive)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("field `time_step.fixed`: 20 is out of range: accepted at most 10 s"),
+            "{e}"
+        );
+        assert!(s.with_step_and_mode(10.0, Mode::Predictive).is_ok());
     }
 
     /// GOOD with the membrane moving by `motion`.
