@@ -31,6 +31,12 @@ use crate::frames::{FrameData, FrameFormat, write_frame};
 use crate::leaks::{LeakCounter, LeakOptions};
 use crate::spec::LoadedScene;
 
+mod checks;
+mod dir;
+
+use checks::check_frames;
+use dir::{prepare_dir, remove_leftover_temporaries};
+
 /// Files of a run directory.
 pub const SCENE_FILE: &str = "scene.json";
 /// The checkpoint.
@@ -465,103 +471,6 @@ fn completed_summary(out: &Path) -> Option<Summary> {
     let text = std::fs::read_to_string(out.join(SUMMARY_FILE)).ok()?;
     let summary: Summary = serde_json::from_str(&text).ok()?;
     (summary.status == "completed").then_some(summary)
-}
-
-/// Refuses to resume when a frame the checkpoint names is gone: the run would go on, count
-/// it and list it in `frames.pvd`. The frame is not rewritten, since the checkpoint holds
-/// only the particles of the last one; the run is started anew instead.
-fn check_frames(out: &Path, scene: &LoadedScene, state: &RunState, checkpoint: &Path) -> Result<()> {
-    for index in 0..state.frame_times.len() {
-        for &format in &scene.scene.output.formats {
-            let path = out.join(crate::frames::frame_file_name(index, format));
-            if !path.is_file() {
-                return Err(SceneError::Invalid {
-                    input: path.display().to_string(),
-                    line: None,
-                    field: None,
-                    message: format!(
-                        "frame {index} is missing, though {} names it; start a new run instead",
-                        checkpoint.display()
-                    ),
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Whether `name` is a file that a run writes.
-fn is_run_file(name: &str) -> bool {
-    [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
-        || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
-        || (name.starts_with("body_") && (name.ends_with(".obj") || name.ends_with(".vtk")))
-}
-
-/// Whether `name` is the temporary that a write of a run file leaves when its process is
-/// killed mid-write: `NAME.tmpPID` ([`crate::io::write_atomic`]).
-fn is_leftover_temporary(name: &str) -> bool {
-    name.rsplit_once(".tmp").is_some_and(|(file, pid)| {
-        !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && is_run_file(file)
-    })
-}
-
-/// Removes the temporaries that writes killed mid-way left in `out`: the files they were
-/// writing are whole (renamed into place only when complete), and a resumed run writes
-/// them again.
-fn remove_leftover_temporaries(out: &Path) -> Result<()> {
-    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-        if is_leftover_temporary(name) {
-            std::fs::remove_file(&path).map_err(|error| SceneError::Io { path, error })?;
-        }
-    }
-    Ok(())
-}
-
-/// Refuses (or clears, with `overwrite`) a directory that holds an earlier run; an
-/// overwrite also clears the temporaries of its killed writes.
-fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    let names: Vec<(PathBuf, bool, bool)> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .map(|p| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            let (run, leftover) = (is_run_file(name), is_leftover_temporary(name));
-            (p, run, leftover)
-        })
-        .collect();
-    if !names.iter().any(|(_, run, _)| *run) {
-        return Ok(());
-    }
-    let ours = names
-        .into_iter()
-        .filter(|(_, run, leftover)| *run || *leftover)
-        .map(|(p, ..)| p);
-    if !overwrite {
-        return Err(SceneError::Invalid {
-            input: out.display().to_string(),
-            line: None,
-            field: None,
-            message:
-                "holds an earlier run; resume it with --resume, choose another --out, or pass --overwrite"
-                    .into(),
-        });
-    }
-    for p in ours {
-        std::fs::remove_file(&p).map_err(|error| SceneError::Io { path: p, error })?;
-    }
-    Ok(())
 }
 
 struct Runner<'a> {
