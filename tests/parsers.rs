@@ -11,6 +11,7 @@ use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use rstest::rstest;
 use scene::run::{self, Flow, RunOptions};
 use sdf_grid::{FieldKind, GridSpec, SdfGrid, TriMesh};
 use sph_core::{Point, Snapshot, Vector};
@@ -549,6 +550,55 @@ fn checkpoint_counts_beyond_the_file_are_refused() {
             assert!(e.contains("c.bin: "), "{count} at byte {at}: {e}");
         }
     }
+}
+
+/// A change to a checkpoint's snapshot and runner state.
+type Edit = fn(&mut Snapshot, &mut serde_json::Value);
+
+/// `edit` as an [`Edit`], so that a case's closure needs no types.
+fn change(edit: Edit) -> Edit {
+    edit
+}
+
+/// A checkpoint whose checksum matches but whose contents no run of its scene could have
+/// written is refused on resume, naming the file, the field and what is wrong, before it
+/// is stepped (where it would fail as a step fails, naming neither).
+#[rstest]
+#[case::position_far_away(change(|s, _| s.positions[3].x = 1e300), "positions", "particle 3 (id ")]
+#[case::position_past_the_domain(change(|s, _| s.positions[0].y = 0.41), "positions", "outside the domain")]
+#[case::negative_time(change(|s, _| s.time = -1.0), "time", "-1 s is outside the run's [0, 0.05 s]")]
+#[case::huge_time(change(|s, _| s.time = 1e300), "time", "outside the run's")]
+#[case::steps_past_the_duration(change(|s, _| s.steps = 1_000_000), "steps", "1000000 steps cannot reach t = 0.02 s")]
+#[case::too_few_steps(change(|s, _| s.steps = 1), "steps", "1 steps cannot reach")]
+#[case::huge_velocity(change(|s, _| s.velocities[5].y = -1e200), "velocities", "faster than the run's bound")]
+#[case::negative_density(change(|s, _| s.densities[0] = -1.0), "densities", "outside [0, 1e6]")]
+#[case::huge_density(change(|s, _| s.densities[0] = 1e300), "densities", "1e300 kg/m³")]
+#[case::pending_step(change(|s, _| s.pending_steps = vec![(1e300, 1)]), "pending_steps", "1e300 s")]
+#[case::frame_times(change(|_, r| r["frame_times"] = serde_json::json!([0.0, 0.5])), "frame_times", "do not ascend")]
+#[case::leaked_ids(change(|_, r| r["leaked_ids"] = serde_json::json!([[4000000000u32]])), "leaked_ids", "4000000000")]
+#[case::leak_lists(change(|_, r| r["leaked_ids"] = serde_json::json!([[], []])), "leaked_ids", "2 lists")]
+#[case::totals(change(|_, r| r["totals"]["escaped"] = 1_000_000.into()), "totals", "1000000 escaped")]
+fn absurd_checkpoint_contents_are_refused_by_name(
+    #[case] edit: Edit,
+    #[case] field: &str,
+    #[case] needle: &str,
+) {
+    let dir = scratch(&format!("checkpoint-absurd-{field}-{}", needle.len()));
+    let scene =
+        scene::LoadedScene::from_text(SCENE.to_string(), Path::new("small.json"), Path::new(".")).unwrap();
+    let mut stop = |p: &run::Progress| if p.steps == 2 { Flow::Stop } else { Flow::Continue };
+    run::run(&scene, &dir, RunOptions::default(), &mut stop).unwrap();
+    let path = dir.join(run::CHECKPOINT_FILE);
+    let (mut snapshot, mut state): (Snapshot, serde_json::Value) = scene::checkpoint::read(&path).unwrap();
+    assert_eq!((snapshot.steps, snapshot.time), (2, 0.02));
+    edit(&mut snapshot, &mut state);
+    scene::checkpoint::write(&path, &snapshot, &state).unwrap();
+    let e = run::resume(&dir, &mut |_| Flow::Continue).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.starts_with(&format!("{}: field `{field}`: ", path.display())) && e.contains(needle),
+        "{e}"
+    );
 }
 
 /// Every number of a snapshot as its bits, with its counts and names.

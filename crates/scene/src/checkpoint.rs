@@ -7,12 +7,30 @@
 //! particle count `n`, positions (`3n` f64), velocities (`3n` f64), densities (`n` f64),
 //! ids (`n` u32), a `u64` count of solver arrays each as a `u64` length and its f64
 //! values, and last the CRC-32 of all bytes before it.
+//!
+//! A checksum proves only that the file is as written. [`check`] holds its contents to
+//! the scene it is resumed with, so that a file damaged before its checksum was taken, or
+//! made by hand, is refused by name before it is stepped. With `dt_max` the scene's step
+//! (or its CFL `max`) and `dt_min` its step (or its CFL `min`) halved `max_step_halvings`
+//! times:
+//!
+//! - the time lies in `[0, duration + dt_max]` (a fixed step may end past the duration),
+//!   and steps from `dt_min` to `dt_max` long reach it in the checkpoint's step count; the
+//!   pending halves and the held step are from `dt_min` to `dt_max` long;
+//! - every position lies in the domain, as the run leaves them after every step by
+//!   removing the particles that leave it; before the first step, within the domain's own
+//!   size of it (room for particles projected out of walls);
+//! - every speed is at most the run's blow-up bound or the fastest block or nozzle of the
+//!   scene, whichever is larger;
+//! - every density lies between 0 and [`DENSITY_FACTOR`] rest densities;
+//! - each nozzle has travelled between none and one spacing since its last layer.
 
 use std::path::Path;
 
 use sph_core::{Point, Real, Snapshot, Vector};
 
 use crate::error::{Result, SceneError};
+use crate::spec::{LoadedScene, TimeStepDesc};
 
 const MAGIC: &[u8; 14] = b"THINWALL-CKPT\n";
 const VERSION: u32 = 1;
@@ -167,6 +185,150 @@ pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)
         hold: header.hold,
     };
     Ok((snapshot, header.run))
+}
+
+/// The densest a checkpoint's particle may be, in rest densities: far denser than any
+/// particle of a run that has not blown up (a run stops at a mean compression of 10 at
+/// most, [`crate::ranges::MAX_RELATIVE_ERROR`]).
+pub const DENSITY_FACTOR: Real = 1e3;
+
+/// Relative slack on sums of step lengths, which round once a step.
+const TIME_SLACK: Real = 1e-6;
+
+/// Refuses a `snapshot`, read from `path`, that a run of `scene` could not have written
+/// (see the module's documentation); `speed_bound` is the run's blow-up speed, m/s
+/// ([`sph_core::Simulation::speed_bound`]).
+///
+/// # Errors
+/// [`SceneError::Invalid`] naming `path`, the field at fault and its value against what
+/// the scene allows.
+pub fn check(snapshot: &Snapshot, scene: &LoadedScene, speed_bound: Real, path: &Path) -> Result<()> {
+    let fault = |field: &str, message: String| {
+        Err(SceneError::invalid_field(
+            path.display(),
+            field,
+            format!("{message}; the checkpoint is damaged, start a new run instead"),
+        ))
+    };
+    let sc = &scene.scene;
+    let duration = sc.duration.0;
+    let (dt_max, dt_min) = match sc.time_step {
+        TimeStepDesc::Fixed(dt) => (dt.0, dt.0),
+        TimeStepDesc::Cfl(c) => (c.max.0, c.min.0),
+    };
+    let dt_min = dt_min * 0.5f64.powi(sc.limits.max_step_halvings as i32);
+    let time = snapshot.time;
+    if !(time >= 0.0 && time <= duration + dt_max) {
+        return fault(
+            "time",
+            format!(
+                "{time} s is outside the run's [0, {} s] (its duration and one step)",
+                duration + dt_max
+            ),
+        );
+    }
+    let steps = snapshot.steps as Real;
+    if time > steps * dt_max * (1.0 + TIME_SLACK) || steps * dt_min > time * (1.0 + TIME_SLACK) {
+        return fault(
+            "steps",
+            format!(
+                "{} steps cannot reach t = {time} s with steps from {dt_min:e} to {dt_max:e} s long",
+                snapshot.steps
+            ),
+        );
+    }
+    let in_steps = |dt: Real| dt >= dt_min * (1.0 - TIME_SLACK) && dt <= dt_max * (1.0 + TIME_SLACK);
+    if let Some((dt, _)) = snapshot.pending_steps.iter().find(|(dt, _)| !in_steps(*dt)) {
+        return fault(
+            "pending_steps",
+            format!("a step of {dt:e} s is outside the scene's {dt_min:e} to {dt_max:e} s"),
+        );
+    }
+    if let Some(h) = snapshot.hold.filter(|h| !in_steps(h.dt)) {
+        return fault(
+            "hold",
+            format!(
+                "a held step of {:e} s is outside the scene's {dt_min:e} to {dt_max:e} s",
+                h.dt
+            ),
+        );
+    }
+    let domain = scene.config().domain;
+    let margin = if snapshot.steps == 0 {
+        domain.extent()
+    } else {
+        Vector::zeros()
+    };
+    let room = sph_core::Bounds::new(domain.min - margin, domain.max + margin);
+    let id = |i: usize| snapshot.ids.get(i).copied().unwrap_or(u32::MAX);
+    if let Some(i) = snapshot.positions.iter().position(|p| !room.contains(p)) {
+        let p = snapshot.positions[i];
+        return fault(
+            "positions",
+            format!(
+                "particle {i} (id {}) at ({:e}, {:e}, {:e}) m lies outside the domain{}",
+                id(i),
+                p.x,
+                p.y,
+                p.z,
+                if snapshot.steps == 0 {
+                    " and its own size around it"
+                } else {
+                    ""
+                }
+            ),
+        );
+    }
+    let initial = sc
+        .fluid
+        .iter()
+        .map(|b| b.velocity.vector().norm())
+        .chain(sc.emitters.iter().map(|e| e.speed.0))
+        .fold(0.0, Real::max);
+    let fastest = speed_bound.max(initial) * (1.0 + TIME_SLACK);
+    if let Some(i) = snapshot
+        .velocities
+        .iter()
+        .position(|v| !(0.0..=fastest).contains(&v.norm()))
+    {
+        return fault(
+            "velocities",
+            format!(
+                "particle {i} (id {}) moves at {:e} m/s, faster than the run's bound of {} m/s",
+                id(i),
+                snapshot.velocities[i].norm(),
+                speed_bound.max(initial)
+            ),
+        );
+    }
+    let densest = DENSITY_FACTOR * sc.rest_density.0;
+    if let Some(i) = snapshot
+        .densities
+        .iter()
+        .position(|d| !(0.0..=densest).contains(d))
+    {
+        return fault(
+            "densities",
+            format!(
+                "particle {i} (id {}) has a density of {:e} kg/m³, outside [0, {densest:e}]",
+                id(i),
+                snapshot.densities[i]
+            ),
+        );
+    }
+    let spacing = sc.spacing.0;
+    if let Some((k, t)) = snapshot
+        .emitters
+        .iter()
+        .enumerate()
+        .find(|(_, t)| !(0.0..=spacing * (1.0 + TIME_SLACK)).contains(*t))
+    {
+        return fault(
+            "emitters",
+            format!("nozzle {k} has travelled {t:e} m since its last layer, outside [0, {spacing}] m"),
+        );
+    }
+    Ok(())
 }
 
 struct Reader<'a> {

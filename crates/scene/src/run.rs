@@ -5,6 +5,8 @@
 //! `frames.pvd` (the frames with their times, for ParaView), `checkpoint.bin` and
 //! `summary.json`. [`resume`] continues from the last checkpoint: a killed run loses at
 //! most one frame interval, and the resumed run is bitwise the run that was not killed.
+//! [`resume`] refuses a checkpoint whose contents the run could not have written
+//! ([`crate::checkpoint::check`]), naming the file and the field.
 //!
 //! A scene with moving bodies also gets, for each, its surface once in the body's own
 //! frame, `body_NAME.obj` and `body_NAME.vtk` ([`crate::surface`]; `NAME` with every character but letters,
@@ -34,7 +36,7 @@ use crate::spec::LoadedScene;
 mod checks;
 mod dir;
 
-use checks::check_frames;
+use checks::{check_frames, check_run_state};
 use dir::{prepare_dir, remove_leftover_temporaries};
 
 /// Files of a run directory.
@@ -428,10 +430,12 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
             ),
         });
     }
-    check_frames(out, &scene, &state, &checkpoint_path)?;
-    remove_leftover_temporaries(out)?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
+    crate::checkpoint::check(&snapshot, &scene, sim.speed_bound(), &checkpoint_path)?;
+    check_run_state(&state, &snapshot, &scene, &checkpoint_path)?;
+    check_frames(out, &scene, &state, &checkpoint_path)?;
+    remove_leftover_temporaries(out)?;
     sim.restore(snapshot).map_err(|e| SceneError::Invalid {
         input: checkpoint_path.display().to_string(),
         line: None,
