@@ -1,6 +1,7 @@
 //! Scenes end to end: the shipped scene files build, the pipe onto a membrane holds with
-//! the predictive mode and leaks with the baseline, a stopped run resumes bitwise, and
-//! `thinwall run` refuses what it cannot run.
+//! the predictive mode and leaks with the baseline, a stopped run resumes bitwise, a run
+//! that blows up writes the state it reports, and `thinwall run` refuses what it cannot
+//! run.
 
 use std::path::{Path, PathBuf};
 
@@ -295,4 +296,119 @@ fn a_resume_after_a_mesh_changed_is_refused_by_name() {
     std::fs::remove_file(dir.join("cup.obj")).unwrap();
     let e = run::resume(&out, &mut go).unwrap_err().to_string();
     assert!(e.contains("cup.obj"), "{e}");
+}
+
+/// A block dropped onto a floor at a step too long for it, with a tight bound on the mean
+/// compression: the run blows up a few steps in, between two frames of its schedule.
+const DROP: &str = r#"{
+  "solver": {"name": "dfsph"},
+  "spacing": 0.05,
+  "time_step": {"fixed": 0.02},
+  "duration": 1.0,
+  "domain": {"min": [-0.5, -0.1, -0.5], "max": [0.5, 1.0, 0.5]},
+  "fluid": [{"min": [-0.2, 0.3, -0.2], "max": [0.2, 0.7, 0.2]}],
+  "bodies": [
+    {"name": "floor", "shape": {"kind": "plane", "point": [0, 0, 0], "normal": [0, 1, 0]},
+     "cell_size": 0.05, "restitution": 0.0, "domain": {"min": [-0.5, -0.1, -0.5], "max": [0.5, 1.0, 0.5]}}
+  ],
+  "limits": {"max_density_error": 0.02},
+  "output": {"frame_rate": 7, "formats": ["vtk"]}
+}"#;
+
+/// A VTK frame of a run: its time (from the title), densities (kg/m³) and particle ids.
+fn read_frame(path: &Path) -> (f64, Vec<f32>, Vec<u32>) {
+    let vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let time = vtk
+        .title
+        .split("t = ")
+        .nth(1)
+        .and_then(|t| t.trim_end_matches(" s").parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no time in the title {:?}", vtk.title));
+    let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+        panic!("not poly data");
+    };
+    let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+        panic!("not inline");
+    };
+    let (mut density, mut ids) = (None, None);
+    for a in &piece.data.point {
+        match a {
+            vtkio::model::Attribute::DataArray(d) if d.name == "density" => {
+                density = d.data.clone().into_vec::<f32>();
+            }
+            vtkio::model::Attribute::Field { data_array, .. } => {
+                ids = data_array
+                    .iter()
+                    .find(|f| f.name == "id")
+                    .and_then(|f| f.data.clone().into_vec::<u32>());
+            }
+            _ => {}
+        }
+    }
+    (time, density.unwrap(), ids.unwrap())
+}
+
+/// At 7 frames a second the failure falls between two frames of the schedule; at 50, one
+/// a step, on one, whose densities must then be those the failed step measured.
+#[rstest]
+#[case::between_frames(7)]
+#[case::on_a_frame(50)]
+fn a_blown_up_run_writes_the_state_whose_density_error_it_reports(#[case] rate: u32) {
+    let text = DROP.replace(r#""frame_rate": 7"#, &format!(r#""frame_rate": {rate}"#));
+    let scene = LoadedScene::from_text(text, Path::new("drop.json"), Path::new(".")).unwrap();
+    let dir = scratch(&format!("blown-up-{rate}"));
+    let e = run::run(&scene, &dir, RunOptions::default(), &mut go).unwrap_err();
+    let scene::SceneError::Sph(sph_core::SphError::BlowUp {
+        step,
+        time,
+        particle,
+        reason: sph_core::BlowUpReason::DensityError { error, .. },
+        ..
+    }) = e
+    else {
+        panic!("expected a blow-up on the density error, got {e}");
+    };
+    assert!(
+        step > 1,
+        "at step {step}: the test needs a frame before the failure"
+    );
+    let summary: Summary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.status, "failed");
+    // The last frame is the state the fault was found in: the failed step's start, with
+    // the densities whose mean compression is the reported error.
+    let (at, density, ids) = read_frame(&dir.join(format!("frame_{:05}.vtk", summary.frames - 1)));
+    assert!(
+        (at - time).abs() <= 1e-12 * time,
+        "frame at {at} s, blow-up at {time} s"
+    );
+    let rho0 = scene.scene.rest_density.0;
+    let mean = density
+        .iter()
+        .map(|&d| ((f64::from(d) - rho0) / rho0).max(0.0))
+        .sum::<f64>()
+        / density.len() as f64;
+    assert!(
+        (mean - error).abs() < 1e-6,
+        "the frame's mean compression {mean} against the reported {error}"
+    );
+    assert!(
+        ids.contains(&particle),
+        "the named particle {particle} is in the frame"
+    );
+    // The frame before it is the schedule's last: a frame holds the densities of its own
+    // positions, so one at the failure's time is the failure's state. The checkpoint stays
+    // at it, so a resume steps into the same failure.
+    let before = read_frame(&dir.join(format!("frame_{:05}.vtk", summary.frames - 2)));
+    if rate == 50 {
+        assert_eq!(before, (at, density.clone(), ids));
+    } else {
+        assert!(before.0 < time, "{} s", before.0);
+    }
+    let pvd = std::fs::read_to_string(dir.join("frames.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), summary.frames);
+    let again = run::resume(&dir, &mut go).unwrap_err().to_string();
+    assert!(again.contains(&format!("step {step}")), "{again}");
+    let (at_again, density_again, _) = read_frame(&dir.join(format!("frame_{:05}.vtk", summary.frames - 1)));
+    assert_eq!((at_again, density_again), (at, density));
 }

@@ -8,6 +8,14 @@
 //! [`resume`] refuses a checkpoint whose contents the run could not have written
 //! ([`crate::checkpoint::check`]), naming the file and the field.
 //!
+//! Each frame holds the densities of its own positions, measured before it is written
+//! (the next step reuses the measurement, so the steps are those of a run without
+//! frames). A run that stops because the fluid blew up or a pressure solve missed its
+//! tolerance writes the fluid as the failed step left it as one more frame, at the time
+//! that step started, listed in `frames.pvd` and counted in the summary but behind no
+//! checkpoint: a mean density error it reports is the mean compression (`(ρ - ρ₀) / ρ₀`
+//! where positive, over the particles) of that frame's densities.
+//!
 //! A scene with moving bodies also gets, for each, its surface once in the body's own
 //! frame, `body_NAME.obj` and `body_NAME.vtk` ([`crate::surface`]; `NAME` with every character but letters,
 //! digits, `-` and `_` replaced by `_`), and `bodies.jsonl`: one line per frame and
@@ -26,7 +34,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use collide_core::Trajectory;
-use sph_core::{BoundaryReport, Real, Simulation, StepTimings};
+use sph_core::{BoundaryReport, Real, Simulation, SphError, StepTimings};
 
 use crate::error::{Result, SceneError};
 use crate::frames::{FrameData, FrameFormat, write_frame};
@@ -351,7 +359,8 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
-    // Frame 0 shows the densities the first step starts from, not zeros.
+    // Measured before the directory is touched, for frame 0 (which would measure them):
+    // a wall that refuses leaves no directory behind.
     sim.measure()?;
     let inputs = fingerprint_inputs(scene);
     prepare_dir(out, options.overwrite)?;
@@ -498,9 +507,15 @@ impl Runner<'_> {
                 Ok(summary)
             }
             Err(e) => {
+                // The first fault is the one to report: a frame or a summary that cannot be
+                // written either (a full disk, a read-only directory) would hide it.
+                if matches!(
+                    e,
+                    SceneError::Sph(SphError::BlowUp { .. } | SphError::NotConverged { .. })
+                ) {
+                    let _ = self.failure_frame();
+                }
                 let summary = self.summary(Some(e.to_string()));
-                // The first fault is the one to report: a summary that cannot be written
-                // either (a full disk, a read-only directory) would hide it.
                 let _ = crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary);
                 Err(e)
             }
@@ -569,6 +584,39 @@ impl Runner<'_> {
     /// Writes the next frame, the ParaView index, the bodies' poses and the checkpoint, in
     /// that order: a checkpoint never refers to a frame that is not on disk.
     fn frame(&mut self) -> Result<()> {
+        self.sim.measure()?;
+        self.show()?;
+        if self.scene.scene.output.checkpoint {
+            self.state.leaked_ids = self.counter.leaked_ids();
+            crate::checkpoint::write(&self.out.join(CHECKPOINT_FILE), &self.sim.snapshot(), &self.state)?;
+            self.state.leaked_ids.clear();
+        }
+        Ok(())
+    }
+
+    /// Writes the fluid as the step that failed left it, at the time that step started,
+    /// as one more frame without a checkpoint (a resume goes back to the last good one).
+    /// Its densities are measured where the particles stand, as the failed step measured
+    /// them when the fault came before the particles moved (a mean density error, a speed
+    /// the solver gave, a solve that did not converge): a mean density error reported is
+    /// then the mean compression of the frame's densities. Positions that are not all
+    /// finite are written as they are, with the densities the step started from.
+    fn failure_frame(&mut self) -> Result<()> {
+        let finite = self
+            .sim
+            .fluid()
+            .positions
+            .iter()
+            .all(|p| p.iter().all(|c| c.is_finite()));
+        if finite {
+            self.sim.measure()?;
+        }
+        self.show()
+    }
+
+    /// Writes the next frame of the fluid as it stands, the ParaView index and the bodies'
+    /// poses.
+    fn show(&mut self) -> Result<()> {
         let output = &self.scene.scene.output;
         let index = self.state.frame_times.len();
         let f = self.sim.fluid();
@@ -591,11 +639,6 @@ impl Runner<'_> {
         if !self.moving.is_empty() {
             let text = bodies_jsonl(&self.moving, &self.state.frame_times);
             crate::io::write_string(&self.out.join(BODIES_FILE), &text)?;
-        }
-        if output.checkpoint {
-            self.state.leaked_ids = self.counter.leaked_ids();
-            crate::checkpoint::write(&self.out.join(CHECKPOINT_FILE), &self.sim.snapshot(), &self.state)?;
-            self.state.leaked_ids.clear();
         }
         Ok(())
     }

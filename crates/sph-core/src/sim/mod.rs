@@ -240,14 +240,16 @@ impl Simulation {
     }
 
     /// Computes the densities of the particles where they stand, as the next step would
-    /// (which then reuses them), so that a frame written before the first step shows
-    /// them; projects particles out of walls first, as [`prepare`](Self::prepare) does.
+    /// (which then reuses them), so that a frame shows the densities of its positions
+    /// rather than those the last step started from; projects particles out of walls
+    /// first, as [`prepare`](Self::prepare) does. Does nothing when they are measured
+    /// already (an earlier call, or the end-of-step check of a step that may be halved).
     ///
     /// # Errors
     /// [`SphError::Boundary`] when the walls refuse; a neighbour grid error.
     pub fn measure(&mut self) -> Result<()> {
         self.prepare()?;
-        if self.fluid.is_empty() {
+        if self.fluid.is_empty() || self.measured {
             return Ok(());
         }
         self.sort_and_build_lists()?;
