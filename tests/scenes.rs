@@ -1,7 +1,7 @@
 //! Scenes end to end: the shipped scene files build, the pipe onto a membrane holds with
-//! the predictive mode and leaks with the baseline, a stopped run resumes bitwise, a run
-//! that blows up writes the state it reports, and `thinwall run` refuses what it cannot
-//! run.
+//! the predictive mode and leaks with the baseline while its basin keeps the fluid, a
+//! stopped run resumes bitwise, a run that blows up writes the state it reports, and
+//! `thinwall run` refuses what it cannot run.
 
 use std::path::{Path, PathBuf};
 
@@ -148,6 +148,16 @@ fn thinwall_run_writes_a_run_and_refuses_to_mix_runs() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["leaked_total"], 0);
     assert_eq!(summary["leaked"][0]["body"], "membrane");
+    // The demo (`thinwall run` without a scene runs a copy of this one) keeps its fluid in
+    // view: the basin catches what runs off the membrane.
+    assert_eq!(summary["leaked"][1]["body"], "basin");
+    let count = |key: &str| summary[key].as_u64().unwrap();
+    let (emitted, escaped) = (count("emitted"), count("escaped"));
+    assert!(emitted > 2000, "{summary}");
+    assert!(
+        escaped * 20 < emitted && count("particles") * 10 > emitted * 9,
+        "{summary}"
+    );
     let e = format!(
         "{:#}",
         cli(&["run", scene, "--out", out_s, "--quiet"]).unwrap_err()

@@ -52,7 +52,7 @@ enum Command {
     /// Runs a scene: frames, checkpoints and `summary.json` in the output directory.
     Run {
         /// The scene file; without one, the built-in scene: fluid poured from a pipe onto
-        /// a thin membrane (`scenes/pipe_membrane.json`).
+        /// a thin membrane over a basin (`scenes/pipe_membrane.json`).
         scene: Option<PathBuf>,
         /// Output directory; under `runs/`, which git ignores, by default.
         #[arg(long, default_value = "runs/out")]
