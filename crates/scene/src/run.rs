@@ -5,6 +5,16 @@
 //! `frames.pvd` (the frames with their times, for ParaView), `checkpoint.bin` and
 //! `summary.json`. [`resume`] continues from the last checkpoint: a killed run loses at
 //! most one frame interval, and the resumed run is bitwise the run that was not killed.
+//! [`resume`] refuses a checkpoint whose contents the run could not have written
+//! ([`crate::checkpoint::check`]), naming the file and the field.
+//!
+//! Each frame holds the densities of its own positions, measured before it is written
+//! (the next step reuses the measurement, so the steps are those of a run without
+//! frames). A run that stops because the fluid blew up or a pressure solve missed its
+//! tolerance writes the fluid as the failed step left it as one more frame, at the time
+//! that step started, listed in `frames.pvd` and counted in the summary but behind no
+//! checkpoint: a mean density error it reports is the mean compression (`(ρ - ρ₀) / ρ₀`
+//! where positive, over the particles) of that frame's densities.
 //!
 //! A scene with moving bodies also gets, for each, its surface once in the body's own
 //! frame, `body_NAME.obj` and `body_NAME.vtk` ([`crate::surface`]; `NAME` with every character but letters,
@@ -24,12 +34,18 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use collide_core::Trajectory;
-use sph_core::{BoundaryReport, Real, Simulation, StepTimings};
+use sph_core::{BoundaryReport, Real, Simulation, SphError, StepTimings};
 
 use crate::error::{Result, SceneError};
 use crate::frames::{FrameData, FrameFormat, write_frame};
 use crate::leaks::{LeakCounter, LeakOptions};
 use crate::spec::LoadedScene;
+
+mod checks;
+mod dir;
+
+use checks::{check_frames, check_run_state};
+use dir::{prepare_dir, remove_leftover_temporaries};
 
 /// Files of a run directory.
 pub const SCENE_FILE: &str = "scene.json";
@@ -343,7 +359,8 @@ pub fn run(
     sim.track_motion(true);
     let counter = scene.leak_counter(LeakOptions::default())?;
     let projected = sim.prepare()?;
-    // Frame 0 shows the densities the first step starts from, not zeros.
+    // Measured before the directory is touched, for frame 0 (which would measure them):
+    // a wall that refuses leaves no directory behind.
     sim.measure()?;
     let inputs = fingerprint_inputs(scene);
     prepare_dir(out, options.overwrite)?;
@@ -422,10 +439,12 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
             ),
         });
     }
-    check_frames(out, &scene, &state, &checkpoint_path)?;
-    remove_leftover_temporaries(out)?;
     let mut sim = scene.build()?;
     sim.track_motion(true);
+    crate::checkpoint::check(&snapshot, &scene, sim.speed_bound(), &checkpoint_path)?;
+    check_run_state(&state, &snapshot, &scene, &checkpoint_path)?;
+    check_frames(out, &scene, &state, &checkpoint_path)?;
+    remove_leftover_temporaries(out)?;
     sim.restore(snapshot).map_err(|e| SceneError::Invalid {
         input: checkpoint_path.display().to_string(),
         line: None,
@@ -467,103 +486,6 @@ fn completed_summary(out: &Path) -> Option<Summary> {
     (summary.status == "completed").then_some(summary)
 }
 
-/// Refuses to resume when a frame the checkpoint names is gone: the run would go on, count
-/// it and list it in `frames.pvd`. The frame is not rewritten, since the checkpoint holds
-/// only the particles of the last one; the run is started anew instead.
-fn check_frames(out: &Path, scene: &LoadedScene, state: &RunState, checkpoint: &Path) -> Result<()> {
-    for index in 0..state.frame_times.len() {
-        for &format in &scene.scene.output.formats {
-            let path = out.join(crate::frames::frame_file_name(index, format));
-            if !path.is_file() {
-                return Err(SceneError::Invalid {
-                    input: path.display().to_string(),
-                    line: None,
-                    field: None,
-                    message: format!(
-                        "frame {index} is missing, though {} names it; start a new run instead",
-                        checkpoint.display()
-                    ),
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Whether `name` is a file that a run writes.
-fn is_run_file(name: &str) -> bool {
-    [SCENE_FILE, CHECKPOINT_FILE, SUMMARY_FILE, PVD_FILE, BODIES_FILE].contains(&name)
-        || (name.starts_with("frame_") && (name.ends_with(".vtk") || name.ends_with(".ply")))
-        || (name.starts_with("body_") && (name.ends_with(".obj") || name.ends_with(".vtk")))
-}
-
-/// Whether `name` is the temporary that a write of a run file leaves when its process is
-/// killed mid-write: `NAME.tmpPID` ([`crate::io::write_atomic`]).
-fn is_leftover_temporary(name: &str) -> bool {
-    name.rsplit_once(".tmp").is_some_and(|(file, pid)| {
-        !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && is_run_file(file)
-    })
-}
-
-/// Removes the temporaries that writes killed mid-way left in `out`: the files they were
-/// writing are whole (renamed into place only when complete), and a resumed run writes
-/// them again.
-fn remove_leftover_temporaries(out: &Path) -> Result<()> {
-    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-        if is_leftover_temporary(name) {
-            std::fs::remove_file(&path).map_err(|error| SceneError::Io { path, error })?;
-        }
-    }
-    Ok(())
-}
-
-/// Refuses (or clears, with `overwrite`) a directory that holds an earlier run; an
-/// overwrite also clears the temporaries of its killed writes.
-fn prepare_dir(out: &Path, overwrite: bool) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    let entries = std::fs::read_dir(out).map_err(|error| SceneError::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    let names: Vec<(PathBuf, bool, bool)> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .map(|p| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            let (run, leftover) = (is_run_file(name), is_leftover_temporary(name));
-            (p, run, leftover)
-        })
-        .collect();
-    if !names.iter().any(|(_, run, _)| *run) {
-        return Ok(());
-    }
-    let ours = names
-        .into_iter()
-        .filter(|(_, run, leftover)| *run || *leftover)
-        .map(|(p, ..)| p);
-    if !overwrite {
-        return Err(SceneError::Invalid {
-            input: out.display().to_string(),
-            line: None,
-            field: None,
-            message:
-                "holds an earlier run; resume it with --resume, choose another --out, or pass --overwrite"
-                    .into(),
-        });
-    }
-    for p in ours {
-        std::fs::remove_file(&p).map_err(|error| SceneError::Io { path: p, error })?;
-    }
-    Ok(())
-}
-
 struct Runner<'a> {
     scene: &'a LoadedScene,
     out: &'a Path,
@@ -585,9 +507,15 @@ impl Runner<'_> {
                 Ok(summary)
             }
             Err(e) => {
+                // The first fault is the one to report: a frame or a summary that cannot be
+                // written either (a full disk, a read-only directory) would hide it.
+                if matches!(
+                    e,
+                    SceneError::Sph(SphError::BlowUp { .. } | SphError::NotConverged { .. })
+                ) {
+                    let _ = self.failure_frame();
+                }
                 let summary = self.summary(Some(e.to_string()));
-                // The first fault is the one to report: a summary that cannot be written
-                // either (a full disk, a read-only directory) would hide it.
                 let _ = crate::io::write_json(&self.out.join(SUMMARY_FILE), &summary);
                 Err(e)
             }
@@ -656,6 +584,39 @@ impl Runner<'_> {
     /// Writes the next frame, the ParaView index, the bodies' poses and the checkpoint, in
     /// that order: a checkpoint never refers to a frame that is not on disk.
     fn frame(&mut self) -> Result<()> {
+        self.sim.measure()?;
+        self.show()?;
+        if self.scene.scene.output.checkpoint {
+            self.state.leaked_ids = self.counter.leaked_ids();
+            crate::checkpoint::write(&self.out.join(CHECKPOINT_FILE), &self.sim.snapshot(), &self.state)?;
+            self.state.leaked_ids.clear();
+        }
+        Ok(())
+    }
+
+    /// Writes the fluid as the step that failed left it, at the time that step started,
+    /// as one more frame without a checkpoint (a resume goes back to the last good one).
+    /// Its densities are measured where the particles stand, as the failed step measured
+    /// them when the fault came before the particles moved (a mean density error, a speed
+    /// the solver gave, a solve that did not converge): a mean density error reported is
+    /// then the mean compression of the frame's densities. Positions that are not all
+    /// finite are written as they are, with the densities the step started from.
+    fn failure_frame(&mut self) -> Result<()> {
+        let finite = self
+            .sim
+            .fluid()
+            .positions
+            .iter()
+            .all(|p| p.iter().all(|c| c.is_finite()));
+        if finite {
+            self.sim.measure()?;
+        }
+        self.show()
+    }
+
+    /// Writes the next frame of the fluid as it stands, the ParaView index and the bodies'
+    /// poses.
+    fn show(&mut self) -> Result<()> {
         let output = &self.scene.scene.output;
         let index = self.state.frame_times.len();
         let f = self.sim.fluid();
@@ -678,11 +639,6 @@ impl Runner<'_> {
         if !self.moving.is_empty() {
             let text = bodies_jsonl(&self.moving, &self.state.frame_times);
             crate::io::write_string(&self.out.join(BODIES_FILE), &text)?;
-        }
-        if output.checkpoint {
-            self.state.leaked_ids = self.counter.leaked_ids();
-            crate::checkpoint::write(&self.out.join(CHECKPOINT_FILE), &self.sim.snapshot(), &self.state)?;
-            self.state.leaked_ids.clear();
         }
         Ok(())
     }
