@@ -7,9 +7,15 @@ use collide_penetration::Penetration;
 use collide_predictive::Predictive;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sdf_grid::{FieldKind, GridSpec};
+use sdf_grid::{FieldKind, GridSpec, SdfGrid};
 
 use super::common::grid_from;
+
+/// The solid half-space `z < 0` on a grid of 41^3 nodes, 0.05 m apart.
+fn plane() -> SdfGrid {
+    let spec = GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.05, [41, 41, 41]).unwrap();
+    grid_from(spec, FieldKind::Signed, |p| p.z)
+}
 
 /// Particles above the solid half-space `z < 0`, falling at 1-3 m/s with a sideways drift;
 /// about half reach the plane within `dt`.
@@ -33,8 +39,7 @@ fn falling(rng: &mut ChaCha8Rng, n: usize) -> (Vec<Point>, Vec<Vector>) {
 
 #[test]
 fn reaction_is_the_moment_of_the_contact_impulses() {
-    let spec = GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.05, [41, 41, 41]).unwrap();
-    let grid = grid_from(spec, FieldKind::Signed, |p| p.z);
+    let grid = plane();
     let body = Body::new(&grid);
     let dt = 0.1;
     let mut rng = ChaCha8Rng::seed_from_u64(31);
@@ -74,8 +79,7 @@ fn reaction_is_the_moment_of_the_contact_impulses() {
 
 #[test]
 fn particles_without_contact_and_culled_ones_exchange_nothing() {
-    let spec = GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.05, [41, 41, 41]).unwrap();
-    let grid = grid_from(spec, FieldKind::Signed, |p| p.z);
+    let grid = plane();
     let body = Body::new(&grid);
     let mut rng = ChaCha8Rng::seed_from_u64(32);
     let (mut p, mut v) = falling(&mut rng, 2_000);
@@ -90,8 +94,7 @@ fn particles_without_contact_and_culled_ones_exchange_nothing() {
 
 #[test]
 fn the_penetration_baseline_books_its_push_outs() {
-    let spec = GridSpec::new(Point::new(-1.0, -1.0, -1.0), 0.05, [41, 41, 41]).unwrap();
-    let grid = grid_from(spec, FieldKind::Signed, |p| p.z);
+    let grid = plane();
     let body = Body::new(&grid);
     let dt = 0.1;
     let mut rng = ChaCha8Rng::seed_from_u64(33);

@@ -468,8 +468,19 @@ fn resolve_counted<M: CollisionMode + ?Sized>(
     p: &mut Point,
     v: &mut Vector,
 ) -> Resolved {
+    counted(mode, p, v, |p, v| mode.resolve_particle(ctx, phi, p, v))
+}
+
+/// The particle resolved by `resolve`, with what it exchanged with the body.
+#[inline(always)]
+fn counted<M: CollisionMode + ?Sized>(
+    mode: &M,
+    p: &mut Point,
+    v: &mut Vector,
+    resolve: impl FnOnce(&mut Point, &mut Vector) -> ParticleOutcome,
+) -> Resolved {
     let start = (*p, *v);
-    let o = mode.resolve_particle(ctx, phi, p, v);
+    let o = resolve(p, v);
     debug_assert!(
         p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
         "{} produced NaN",
@@ -551,14 +562,9 @@ fn resolve_moving_counted<M: CollisionMode + ?Sized>(
     p: &mut Point,
     v: &mut Vector,
 ) -> Resolved {
-    let start = (*p, *v);
-    let o = mode.resolve_moving_particle(ctx, motion, path, phi, p, v);
-    debug_assert!(
-        p.coords.iter().chain(v.iter()).all(|c| c.is_finite()),
-        "{} produced NaN against a moving body",
-        mode.name()
-    );
-    Resolved::new(o, start, p, v)
+    counted(mode, p, v, |p, v| {
+        mode.resolve_moving_particle(ctx, motion, path, phi, p, v)
+    })
 }
 
 /// The provided [`CollisionMode::resolve_moving_particle`]: the step's chord in the
