@@ -2,7 +2,7 @@
 //! of the `thinwall` tool (so xtask itself stays dependency-free and compiles in seconds).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode};
+use std::process::{Command, ExitCode, Stdio};
 
 mod docs;
 
@@ -34,7 +34,13 @@ fn main() -> ExitCode {
         }
         None => Err(USAGE.to_string()),
         Some("list") => thinwall(&root, &["study", "--list"]),
-        Some(task) => studies_list(&root).and_then(|list| match task {
+        Some(task) => {
+            // The list below builds the release binary on a first run: say so before
+            // cargo's progress starts.
+            eprintln!("xtask: {task}: building the release `thinwall` where needed (minutes on a first build), then running it");
+            studies_list(&root)
+        }
+        .and_then(|list| match task {
             "studies" => studies(&root, &list, &args[1..]),
             _ => match list.iter().find(|s| s.name == task) {
                 Some(s) => study(&root, s, &args[1..]),
@@ -83,16 +89,18 @@ fn thinwall(root: &Path, args: &[&str]) -> Result<(), String> {
     }
 }
 
-/// The studies, from the one list that `thinwall study --list` prints.
+/// The studies, from the one list that `thinwall study --list` prints. Only its output
+/// is read: cargo's progress and any error go to the terminal, since this is the call
+/// that builds the release binary on a first run.
 fn studies_list(root: &Path) -> Result<Vec<Study>, String> {
     let output = thinwall_command(root, &["study", "--list"])
+        .stderr(Stdio::inherit())
         .output()
         .map_err(|e| format!("cannot run cargo: {e}"))?;
     if !output.status.success() {
         return Err(format!(
-            "`thinwall study --list` failed ({}): {}",
-            output.status,
-            String::from_utf8_lossy(&output.stderr)
+            "`thinwall study --list` failed ({}); its error is above",
+            output.status
         ));
     }
     parse_list(&String::from_utf8_lossy(&output.stdout))
