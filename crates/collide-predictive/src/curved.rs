@@ -68,31 +68,18 @@ impl CorrectedCell {
         Some(Self { node, corners, k })
     }
 
-    /// The cell-local coordinates of `q` (metres, the grid's frame), each in `[0, 1)`;
-    /// `None` where `q` lies outside the cell. `origin` is the grid's origin and `inv_h`
-    /// is `1 / h`.
+    /// The cell-local coordinates of `q` (see [`cell_local`]).
     #[inline]
     pub(crate) fn local(&self, origin: &Point, inv_h: Real, q: &Point) -> Option<[Real; 3]> {
-        let mut t = [0.0; 3];
-        for a in 0..3 {
-            t[a] = (q[a] - origin[a]) * inv_h - self.node[a] as Real;
-            if !(0.0..1.0).contains(&t[a]) {
-                return None;
-            }
-        }
-        Some(t)
+        cell_local(origin, inv_h, &self.node, q)
     }
 
     /// The corrected field at cell-local `t`, metres.
     #[inline]
     pub(crate) fn value(&self, t: [Real; 3]) -> Real {
-        let v = &self.corners;
-        let l = |a: Real, b: Real, u: Real| a + u * (b - a);
-        let [tx, ty, tz] = t;
-        let (c00, c10) = (l(v[0], v[1], tx), l(v[2], v[3], tx));
-        let (c01, c11) = (l(v[4], v[5], tx), l(v[6], v[7], tx));
         let k = &self.k;
-        l(l(c00, c10, ty), l(c01, c11, ty), tz)
+        let [tx, ty, tz] = t;
+        trilinear(&self.corners, t)
             - k[0] * (tx * (1.0 - tx))
             - k[1] * (ty * (1.0 - ty))
             - k[2] * (tz * (1.0 - tz))
@@ -128,6 +115,34 @@ impl CorrectedCell {
         );
         g * inv_h
     }
+}
+
+/// The coordinates of `q` (metres, the grid's frame) local to the cell whose lowest node
+/// is `node`, each in `[0, 1)`; `None` where `q` lies outside the cell. `origin` is the
+/// grid's origin and `inv_h` is `1 / h`. The subtraction is exact (the two are within a
+/// factor of two), so `t < 1` puts `q`'s coordinate below the next node, and the grid's
+/// own lookup in this same cell.
+#[inline]
+pub(crate) fn cell_local(origin: &Point, inv_h: Real, node: &[usize; 3], q: &Point) -> Option<[Real; 3]> {
+    let mut t = [0.0; 3];
+    for a in 0..3 {
+        t[a] = (q[a] - origin[a]) * inv_h - node[a] as Real;
+        if !(0.0..1.0).contains(&t[a]) {
+            return None;
+        }
+    }
+    Some(t)
+}
+
+/// The trilinear blend of a cell's 8 corner values (x fastest) at cell-local `t`, in the
+/// order the grid's own query blends them, so bitwise its value.
+#[inline]
+pub(crate) fn trilinear(v: &[Real; 8], t: [Real; 3]) -> Real {
+    let l = |a: Real, b: Real, t: Real| a + t * (b - a);
+    let [tx, ty, tz] = t;
+    let (c00, c10) = (l(v[0], v[1], tx), l(v[2], v[3], tx));
+    let (c01, c11) = (l(v[4], v[5], tx), l(v[6], v[7], tx));
+    l(l(c00, c10, ty), l(c01, c11, ty), tz)
 }
 
 /// The contact in `cell` on the corrected field's level set: the span parameter there

@@ -8,7 +8,7 @@ use collide_core::{
 use sdf_grid::SdfGrid;
 
 use crate::PredictiveOptions;
-use crate::curved::{CorrectedCell, corrected_contact};
+use crate::curved::{CorrectedCell, cell_local, corrected_contact, trilinear};
 use crate::normal::{tricubic, tricubic_jet};
 use crate::toi::{HitCell, first_hit, time_of_impact_within};
 
@@ -229,22 +229,8 @@ fn place_outside(
 /// does not. `inv_h` is `1 / h`, computed as the grid computes it.
 #[inline]
 fn distance_in_cell(grid: &SdfGrid, cell: &HitCell, inv_h: Real, q: &Point) -> Option<Real> {
-    let o = grid.spec().origin();
-    let mut t = [0.0; 3];
-    for a in 0..3 {
-        // Exact subtraction (the two are within a factor of two), so `t < 1` puts `q`'s
-        // coordinate below the next node and the grid's lookup in this same cell.
-        t[a] = (q[a] - o[a]) * inv_h - cell.node[a] as Real;
-        if !(0.0..1.0).contains(&t[a]) {
-            return None;
-        }
-    }
-    let v = &cell.corners;
-    let l = |a: Real, b: Real, t: Real| a + t * (b - a);
-    let [tx, ty, tz] = t;
-    let (c00, c10) = (l(v[0], v[1], tx), l(v[2], v[3], tx));
-    let (c01, c11) = (l(v[4], v[5], tx), l(v[6], v[7], tx));
-    Some(l(l(c00, c10, ty), l(c01, c11, ty), tz))
+    let t = cell_local(&grid.spec().origin(), inv_h, &cell.node, q)?;
+    Some(trilinear(&cell.corners, t))
 }
 
 /// Moves a particle that starts below `level` out along the gradient, iterating because
