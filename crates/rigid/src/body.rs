@@ -14,6 +14,9 @@ const SYMMETRY_TOLERANCE: Real = 1e-9;
 /// How far from 1 a pose's rotation quaternion may be and still be renormalised.
 const UNIT_TOLERANCE: Real = 1e-9;
 
+/// How many numbers [`RigidBody::state`] holds.
+pub const STATE_LEN: usize = 13;
+
 /// The loads gathered on a body since its last step, world frame, all about the centre
 /// of mass where it was when each was applied. [`RigidBody::step`] consumes them.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -198,6 +201,58 @@ impl RigidBody {
         Ok(())
     }
 
+    /// Gathers the impulse `impulse` (N s, world) whose moment about the world origin is
+    /// `moment` (N m s): the sum of many impulses `J_i` at points `x_i` gathered as
+    /// `Σ J_i` and `Σ x_i × J_i`, which is how a pass over many particles reports them.
+    /// The next step adds `impulse` to the linear momentum and `moment - c × impulse`, the
+    /// moment about the centre of mass `c` (where it is now), to the angular momentum, so
+    /// the body's angular momentum about the origin changes by exactly `moment`.
+    ///
+    /// # Errors
+    /// [`RigidError::NotFinite`] for an impulse or a moment that is not finite; nothing is
+    /// gathered then.
+    pub fn apply_impulse_with_moment(&mut self, impulse: Vector, moment: Vector) -> Result<()> {
+        finite("impulse (N s, world)", impulse.as_slice())?;
+        finite(
+            "moment of the impulse about the origin (N m s, world)",
+            moment.as_slice(),
+        )?;
+        self.loads.impulse += impulse;
+        self.loads.angular_impulse += moment - self.position.coords.cross(&impulse);
+        Ok(())
+    }
+
+    /// The state between steps as 13 numbers, world frame: the centre of mass (m), the
+    /// orientation quaternion `[w, x, y, z]`, the linear momentum (kg m/s) and the angular
+    /// momentum about the centre of mass (kg m²/s). Loads are not part of it: a body is
+    /// saved between steps, when none are gathered.
+    pub fn state(&self) -> [Real; STATE_LEN] {
+        let q = self.orientation.quaternion();
+        let (c, p, l) = (self.position, self.linear_momentum, self.angular_momentum);
+        [c.x, c.y, c.z, q.w, q.i, q.j, q.k, p.x, p.y, p.z, l.x, l.y, l.z]
+    }
+
+    /// Puts the body in the state `state` of [`RigidBody::state`], bitwise, and drops any
+    /// gathered loads.
+    ///
+    /// # Errors
+    /// [`RigidError::NotFinite`] for a value that is not finite;
+    /// [`RigidError::NotUnitRotation`] for a quaternion whose norm is not 1 to 1e-9. The
+    /// body is unchanged then.
+    pub fn set_state(&mut self, state: &[Real; STATE_LEN]) -> Result<()> {
+        finite("saved rigid-body state", state)?;
+        let q = sdf_grid::math::na::Quaternion::new(state[3], state[4], state[5], state[6]);
+        if (q.norm() - 1.0).abs() > UNIT_TOLERANCE {
+            return Err(RigidError::NotUnitRotation(q.norm()));
+        }
+        self.position = Point::new(state[0], state[1], state[2]);
+        self.orientation = UnitQuaternion::new_unchecked(q);
+        self.linear_momentum = Vector::new(state[7], state[8], state[9]);
+        self.angular_momentum = Vector::new(state[10], state[11], state[12]);
+        self.loads = Loads::default();
+        Ok(())
+    }
+
     /// Gathers the force `force` (N, world) applied at the world point `point` (m) and held
     /// over the next step: that step adds `force dt` to the linear momentum and its moment
     /// `(point - c) × force dt` about the centre of mass `c` (where it is now) to the
@@ -256,10 +311,11 @@ fn validate_mass(mass: RigidMass) -> Result<(RigidMass, Matrix3)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::{asymmetric_box, random_pose};
+    use crate::test_support::{asymmetric_box, placed_box, random_pose, random_vector};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rstest::rstest;
+    use sdf_grid::math::na::Isometry3;
 
     #[test]
     fn the_pose_maps_the_centre_of_mass_to_the_position() {
@@ -272,6 +328,80 @@ mod tests {
             assert!((body.pose().translation - pose.translation).norm() < 1e-12);
             assert!(body.pose().rotation.angle_to(&pose.rotation) < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_saved_state_restores_the_body_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for _ in 0..50 {
+            let mass = asymmetric_box(&mut rng);
+            let mut body = RigidBody::new(mass, random_pose(&mut rng))
+                .unwrap()
+                .with_velocity(Vector::new(0.3, -1.0, 2.0), Vector::new(-4.0, 1.5, 0.5))
+                .unwrap();
+            body.step(0.01, Vector::new(0.0, -9.81, 0.0)).unwrap();
+            let saved = body.state();
+            let mut other = RigidBody::new(mass, Pose::identity()).unwrap();
+            other.apply_impulse_at(Vector::x(), Point::origin()).unwrap();
+            other.set_state(&saved).unwrap();
+            assert_eq!(other.state().map(Real::to_bits), saved.map(Real::to_bits));
+            assert_eq!(other.loads(), &Loads::default());
+            // Both go on the same way.
+            body.step(0.01, Vector::zeros()).unwrap();
+            other.step(0.01, Vector::zeros()).unwrap();
+            assert_eq!(other.state().map(Real::to_bits), body.state().map(Real::to_bits));
+        }
+    }
+
+    #[rstest]
+    #[case::not_finite(0, Real::NAN)]
+    #[case::not_unit(3, 2.0)]
+    fn a_bad_saved_state_is_refused(#[case] index: usize, #[case] value: Real) {
+        let mut body = RigidBody::new(
+            placed_box(Vector::new(0.1, 0.2, 0.3), &Isometry3::identity()),
+            Pose::identity(),
+        )
+        .unwrap();
+        let before = body.state();
+        let mut bad = before;
+        bad[index] = value;
+        assert!(body.set_state(&bad).is_err());
+        assert_eq!(body.state().map(Real::to_bits), before.map(Real::to_bits));
+    }
+
+    /// Impulses gathered with their moment about the origin act as the same impulses at
+    /// their points.
+    #[test]
+    fn an_impulse_with_its_moment_is_the_impulse_at_its_point() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..50 {
+            let mass = asymmetric_box(&mut rng);
+            let pose = random_pose(&mut rng);
+            let mut at_points = RigidBody::new(mass, pose).unwrap();
+            let mut summed = at_points.clone();
+            let (mut impulse, mut moment) = (Vector::zeros(), Vector::zeros());
+            for _ in 0..5 {
+                let j = random_vector(&mut rng, 2.0);
+                let x = Point::from(random_vector(&mut rng, 1.0));
+                at_points.apply_impulse_at(j, x).unwrap();
+                impulse += j;
+                moment += x.coords.cross(&j);
+            }
+            summed.apply_impulse_with_moment(impulse, moment).unwrap();
+            at_points.step(0.01, Vector::zeros()).unwrap();
+            summed.step(0.01, Vector::zeros()).unwrap();
+            let (a, b) = (at_points.state(), summed.state());
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-12 * (1.0 + x.abs()), "{a:?} vs {b:?}");
+            }
+        }
+        let cube = placed_box(Vector::new(0.1, 0.1, 0.1), &Isometry3::identity());
+        let mut body = RigidBody::new(cube, Pose::identity()).unwrap();
+        assert!(
+            body.apply_impulse_with_moment(Vector::x(), Vector::new(Real::INFINITY, 0.0, 0.0))
+                .is_err()
+        );
+        assert_eq!(body.loads(), &Loads::default());
     }
 
     #[test]

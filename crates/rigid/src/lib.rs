@@ -59,5 +59,5 @@ mod step;
 #[cfg(test)]
 mod test_support;
 
-pub use body::{Loads, RigidBody};
+pub use body::{Loads, RigidBody, STATE_LEN};
 pub use error::{Result, RigidError};
