@@ -479,15 +479,16 @@ fn checkpoints_round_trip_exactly() {
             vec(vec(any_f, 0..4), 0..3),
             (
                 vec(finite.clone(), 0..3),
-                vec((finite, any::<u32>()), 0..2),
+                vec((finite.clone(), any::<u32>()), 0..2),
                 any::<String>(),
+                vec(finite, 0..27),
             ),
         )
     });
     check(
         "checkpoint-round",
         strategy,
-        |((time, steps, prepared, next_id), p, v, rho, ids, state, (emitters, pending, solver))| {
+        |((time, steps, prepared, next_id), p, v, rho, ids, state, (emitters, pending, solver, bodies))| {
             let snapshot = Snapshot {
                 time,
                 steps,
@@ -502,6 +503,7 @@ fn checkpoints_round_trip_exactly() {
                 solver_state: state,
                 pending_steps: pending,
                 hold: None,
+                boundary_state: bodies,
             };
             let run_state = serde_json::json!({"frames": [0.0, 0.02], "name": "x"});
             scene::checkpoint::write(&path, &snapshot, &run_state).unwrap();
@@ -533,6 +535,7 @@ fn checkpoint_counts_beyond_the_file_are_refused() {
         solver_state: vec![vec![1.0, 2.0]],
         pending_steps: vec![],
         hold: None,
+        boundary_state: vec![],
     };
     scene::checkpoint::write(&path, &snapshot, &()).unwrap();
     let good = std::fs::read(&path).unwrap();
@@ -620,6 +623,8 @@ fn snapshot_bits(s: &Snapshot) -> (Vec<u64>, Vec<u32>, String, bool) {
         f.extend(a.iter().map(|x| x.to_bits()));
     }
     f.extend(s.emitters.iter().map(|e| e.to_bits()));
+    f.push(s.boundary_state.len() as u64);
+    f.extend(s.boundary_state.iter().map(|x| x.to_bits()));
     f.extend(
         s.pending_steps
             .iter()

@@ -4,16 +4,24 @@
 //! This is the one place where the fluid solver meets the collision crates; neither knows
 //! the other. It opens no files and reads no configuration: a scene builds its [`Wall`]s
 //! and picks the mode.
+//!
+//! A wall is still, moves along a prescribed [`Trajectory`], or is a dynamic
+//! [`RigidBody`] that the fluid pushes: each step the solver's wall-pressure reaction
+//! ([`Boundary::push`]) and the previous pass's collision impulses are applied to the body
+//! with gravity, the body steps, and the collision pass resolves the particles against
+//! its motion over that step. The impulses that pass gives each particle go back to the
+//! body as equal and opposite impulses, so fluid and bodies exchange momentum exactly.
 
 use std::sync::Arc;
 
 use collide_core::{
-    Body, CollisionMode, Particles, PassOptions, PassReport, Pose, StepContext, Trajectory, map_chunks,
-    resolve_one, validate_time_step,
+    Body, CollisionMode, Particles, PassOptions, PassReport, Pose, StepContext, StepMotion, Trajectory,
+    map_chunks, resolve_one, validate_time_step,
 };
+use rigid::{RigidBody, STATE_LEN};
 use sdf_grid::SdfGrid;
 use sdf_grid::math::{Point, Real, Vector};
-use sph_core::{Boundary, BoundaryError, BoundaryReport, WallSample};
+use sph_core::{Boundary, BoundaryError, BoundaryReport, FluidPush, WallLoad, WallSample};
 
 /// One wall: a grid and its contact parameters (see [`collide_core::Body`]), and its
 /// path when it moves.
@@ -30,6 +38,9 @@ pub struct Wall {
     /// Where the wall is over time (its grid stays in the wall's own frame); `None` for a
     /// still wall whose grid's frame is the world's.
     pub trajectory: Option<Arc<dyn Trajectory>>,
+    /// The rigid body the wall is, when the fluid pushes it (its pose maps the grid's
+    /// frame to the world); a wall has a trajectory or a body, not both.
+    pub dynamic: Option<RigidBody>,
 }
 
 impl Wall {
@@ -41,7 +52,14 @@ impl Wall {
             restitution: 1.0,
             friction: 0.0,
             trajectory: None,
+            dynamic: None,
         }
+    }
+
+    /// The wall as the dynamic body `body`, pushed by the fluid.
+    pub fn with_body(mut self, body: RigidBody) -> Self {
+        self.dynamic = Some(body);
+        self
     }
 
     /// The wall moving along `trajectory`.
@@ -77,6 +95,16 @@ pub struct SdfWalls {
     time: Real,
     now: Vec<Option<WallNow>>,
     speed: Real,
+    /// Each dynamic wall's motion over the step that [`Boundary::push`] began, until the
+    /// step's pass has run.
+    stepping: Vec<Option<StepMotion>>,
+    /// Each dynamic wall's motion over the last step that ran its pass.
+    last_step: Vec<Option<StepMotion>>,
+    /// The mass of one particle, kg, from the last push.
+    particle_mass: Real,
+    /// Everything each wall has taken from the fluid since the start (wall pressure and
+    /// collision impulses), world frame.
+    taken: Vec<WallLoad>,
 }
 
 /// A moving wall at the time set.
@@ -101,18 +129,27 @@ impl SdfWalls {
     ///
     /// # Errors
     /// The first wall that `collide-core` refuses (a thickness a shell cannot represent,
-    /// a restitution outside [0, 1]).
+    /// a restitution outside [0, 1]), or a wall with both a trajectory and a body.
     pub fn new(walls: Vec<Wall>, mode: Box<dyn CollisionMode>) -> Result<Self, collide_core::CollideError> {
-        for w in &walls {
+        for (i, w) in walls.iter().enumerate() {
             w.body().validate()?;
+            if w.trajectory.is_some() && w.dynamic.is_some() {
+                return Err(collide_core::CollideError::InvalidMotion(format!(
+                    "wall {i} has both a prescribed trajectory and a dynamic body"
+                )));
+            }
         }
         let mut s = Self {
             now: vec![None; walls.len()],
+            stepping: vec![None; walls.len()],
+            last_step: vec![None; walls.len()],
+            taken: vec![WallLoad::default(); walls.len()],
             walls,
             mode,
             options: PassOptions::default(),
             time: 0.0,
             speed: 0.0,
+            particle_mass: 0.0,
         };
         s.move_to(0.0)?;
         Ok(s)
@@ -121,6 +158,31 @@ impl SdfWalls {
     /// The time set, seconds.
     pub fn time(&self) -> Real {
         self.time
+    }
+
+    /// The walls, as given.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// The dynamic body of each wall (`None` for still and prescribed walls), in its state
+    /// at the end of the last step.
+    pub fn bodies(&self) -> impl Iterator<Item = Option<&RigidBody>> {
+        self.walls.iter().map(|w| w.dynamic.as_ref())
+    }
+
+    /// Each dynamic wall's motion over the last step whose collision pass ran (`None` for
+    /// other walls, and before the first step): where a leak count judges that step.
+    pub fn last_step_motions(&self) -> &[Option<StepMotion>] {
+        &self.last_step
+    }
+
+    /// What each wall has taken from the fluid since the start, world frame: the
+    /// opposite of the momentum (N s) and of the angular momentum about the world origin
+    /// (N m s) that its wall pressure and its collisions gave the particles. With the
+    /// gravity on fluid and bodies, it closes the momentum budget of a run.
+    pub fn taken(&self) -> &[WallLoad] {
+        &self.taken
     }
 
     /// Each wall's pose at the time set (the identity for a still wall).
@@ -140,16 +202,27 @@ impl SdfWalls {
         self.time = time;
         self.speed = 0.0;
         for (w, now) in self.walls.iter().zip(&mut self.now) {
-            let Some(t) = &w.trajectory else { continue };
-            let pose = t.pose_at(time);
-            let (linear, angular) = t.velocity_at(time);
+            // A dynamic wall is where its body is; it turns about its centre of mass.
+            let (pose, linear, angular, pivot_body) = match (&w.trajectory, &w.dynamic) {
+                (Some(t), _) => {
+                    let (linear, angular) = t.velocity_at(time);
+                    (t.pose_at(time), linear, angular, t.pivot())
+                }
+                (None, Some(b)) => (
+                    b.pose(),
+                    b.linear_velocity(),
+                    b.angular_velocity(),
+                    Point::from(b.mass_properties().center_of_mass),
+                ),
+                (None, None) => continue,
+            };
             let finite = pose.is_finite() && linear.iter().chain(angular.iter()).all(|c| c.is_finite());
             if !finite {
                 return Err(collide_core::CollideError::InvalidMotion(format!(
                     "the pose or velocity at {time} s is not finite"
                 )));
             }
-            let pivot = pose.to_world(&t.pivot());
+            let pivot = pose.to_world(&pivot_body);
             // The fastest point of the grid's box: the grid reaches no farther.
             let b = w.grid.spec().bounds();
             let mut reach: Real = 0.0;
@@ -159,7 +232,7 @@ impl SdfWalls {
                     if i & 2 == 0 { b.min.y } else { b.max.y },
                     if i & 4 == 0 { b.min.z } else { b.max.z },
                 );
-                reach = reach.max((c - t.pivot()).norm());
+                reach = reach.max((c - pivot_body).norm());
             }
             self.speed = self.speed.max(linear.norm() + angular.norm() * reach);
             *now = Some(WallNow {
@@ -179,10 +252,90 @@ impl Boundary for SdfWalls {
     }
 
     fn set_time(&mut self, time: Real) -> Result<(), BoundaryError> {
-        if time != self.time {
+        // Dynamic walls move by their own steps, so they are read again at every call.
+        if time != self.time || self.pushed_walls() > 0 {
             self.move_to(time)?;
         }
         Ok(())
+    }
+
+    fn pushed_walls(&self) -> usize {
+        self.walls.iter().filter(|w| w.dynamic.is_some()).count()
+    }
+
+    fn push(&mut self, push: &FluidPush<'_>) -> Result<(), BoundaryError> {
+        self.particle_mass = push.particle_mass;
+        for (k, w) in self.walls.iter_mut().enumerate() {
+            let load = push.loads.get(k).copied().unwrap_or_default();
+            self.taken[k].merge(&load);
+            let Some(body) = &mut w.dynamic else { continue };
+            body.apply_impulse_with_moment(load.impulse, load.moment)?;
+            self.stepping[k] = Some(body.step(push.dt, push.gravity)?);
+        }
+        Ok(())
+    }
+
+    fn state(&self) -> Vec<Real> {
+        if self.pushed_walls() == 0 {
+            return Vec::new();
+        }
+        let mut state = Vec::new();
+        for b in self.walls.iter().filter_map(|w| w.dynamic.as_ref()) {
+            state.extend_from_slice(&b.state());
+        }
+        for t in &self.taken {
+            state.extend(t.impulse.iter().chain(t.moment.iter()));
+        }
+        state
+    }
+
+    fn set_state(&mut self, state: &[Real]) -> Result<(), BoundaryError> {
+        let bodies = self.pushed_walls();
+        if bodies == 0 && state.is_empty() {
+            return Ok(());
+        }
+        let expected = bodies * STATE_LEN + 6 * self.walls.len();
+        if state.len() != expected {
+            return Err(format!(
+                "a state of {} values for walls that hold {expected} ({bodies} dynamic bodies of \
+                 {STATE_LEN} and 6 per wall for what it took from the fluid)",
+                state.len()
+            )
+            .into());
+        }
+        let (body_state, taken) = state.split_at(bodies * STATE_LEN);
+        let mut restored = Vec::with_capacity(bodies);
+        for (b, s) in self
+            .walls
+            .iter()
+            .filter_map(|w| w.dynamic.as_ref())
+            .zip(body_state.chunks_exact(STATE_LEN))
+        {
+            let mut b = b.clone();
+            b.set_state(s.try_into().expect("chunks of STATE_LEN"))?;
+            restored.push(b);
+        }
+        if let Some(bad) = taken.iter().find(|v| !v.is_finite()) {
+            return Err(format!("a wall's exchanged momentum {bad} is not finite").into());
+        }
+        let mut restored = restored.into_iter();
+        for w in &mut self.walls {
+            if let Some(b) = &mut w.dynamic {
+                *b = restored.next().expect("one restored body per dynamic wall");
+            }
+        }
+        for (t, v) in self.taken.iter_mut().zip(taken.chunks_exact(6)) {
+            t.impulse = Vector::new(v[0], v[1], v[2]);
+            t.moment = Vector::new(v[3], v[4], v[5]);
+        }
+        self.stepping.iter_mut().for_each(|s| *s = None);
+        self.last_step.iter_mut().for_each(|s| *s = None);
+        self.move_to(self.time)?;
+        Ok(())
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 
     fn wall_speed(&self) -> Real {
@@ -190,7 +343,7 @@ impl Boundary for SdfWalls {
     }
 
     fn for_each_wall(&self, p: &Point, reach: Real, f: &mut dyn FnMut(WallSample)) {
-        for (w, now) in self.walls.iter().zip(&self.now) {
+        for (wall, (w, now)) in self.walls.iter().zip(&self.now).enumerate() {
             let q = match now {
                 Some(n) => n.to_body(p),
                 None => *p,
@@ -211,11 +364,13 @@ impl Boundary for SdfWalls {
                         distance: dg.distance,
                         normal,
                         velocity: Vector::zeros(),
+                        wall,
                     },
                     Some(m) => WallSample {
                         distance: dg.distance,
                         normal: m.pose.rotation * normal,
                         velocity: m.linear + m.angular.cross(&(p - m.pivot)),
+                        wall,
                     },
                 });
             }
@@ -223,38 +378,79 @@ impl Boundary for SdfWalls {
     }
 
     fn advance(
-        &self,
+        &mut self,
         positions: &mut [Point],
         velocities: &mut [Vector],
         dt: Real,
     ) -> Result<BoundaryReport, BoundaryError> {
         validate_time_step(dt)?;
         let mut ctxs = Vec::with_capacity(self.walls.len());
-        for w in &self.walls {
+        for (k, w) in self.walls.iter().enumerate() {
             let mut body = w.body();
             if let Some(t) = &w.trajectory {
                 body = body.with_motion(t.step_motion(self.time, dt)?);
+            }
+            if w.dynamic.is_some() {
+                let Some(motion) = self.stepping[k] else {
+                    return Err(format!(
+                        "wall {k} is a dynamic body with no motion over this step: the \
+                         fluid's push must come before the step's collision pass"
+                    )
+                    .into());
+                };
+                body = body.with_motion(motion);
             }
             body.validate()?;
             self.mode.check(&body, dt)?;
             ctxs.push(StepContext::new(&body, dt));
         }
+        // What the pass gives the particles is measured only where a body takes it back.
+        let exchange = self.pushed_walls() > 0;
+        let walls = self.walls.len();
         let mode = &*self.mode;
         let cull = self.options.cull;
         let reports = map_chunks(Particles::new(positions, velocities), |c| {
             let mut report = PassReport::default();
             let mut held = 0;
+            let mut given = if exchange {
+                vec![WallLoad::default(); walls]
+            } else {
+                Vec::new()
+            };
             for (p, v) in c.positions.iter_mut().zip(c.velocities.iter_mut()) {
-                held += usize::from(!resolve_walls(mode, &ctxs, cull, dt, p, v, &mut report));
+                let (p0, v0) = (*p, *v);
+                let (settled, last) = resolve_walls(mode, &ctxs, cull, dt, p, v, &mut report);
+                held += usize::from(!settled);
+                if let (true, Some(k)) = (exchange, last) {
+                    // Per unit particle mass; the particle's last contact answers for it.
+                    given[k].impulse += *v - v0;
+                    given[k].moment += p.coords.cross(v) - p0.coords.cross(&v0);
+                }
             }
-            (report, held)
+            (report, held, given)
         })?;
         let mut total = PassReport::default();
         let mut held = 0;
-        for (r, h) in &reports {
+        let mut given = vec![WallLoad::default(); if exchange { walls } else { 0 }];
+        for (r, h, g) in &reports {
             total.merge(r);
             held += h;
+            for (t, g) in given.iter_mut().zip(g) {
+                t.merge(g);
+            }
         }
+        drop(ctxs);
+        let m = self.particle_mass;
+        for (k, g) in given.iter().enumerate() {
+            // The wall takes the opposite of what it gave the particles.
+            let (impulse, moment) = (-g.impulse * m, -g.moment * m);
+            self.taken[k].merge(&WallLoad { impulse, moment });
+            if let Some(b) = &mut self.walls[k].dynamic {
+                b.apply_impulse_with_moment(impulse, moment)?;
+            }
+        }
+        self.last_step.clone_from(&self.stepping);
+        self.stepping.iter_mut().for_each(|s| *s = None);
         Ok(BoundaryReport {
             tested: total.tested,
             culled: total.culled,
@@ -310,7 +506,8 @@ impl Boundary for SdfWalls {
 const MAX_ROUNDS: usize = 4;
 
 /// Resolves one particle against every wall; returns whether the walls settled on one
-/// path (the particle is held at its start otherwise).
+/// path (the particle is held at its start otherwise) and which wall answered last (the
+/// last with a contact; `None` when none touched the particle).
 ///
 /// The walls are taken in turn, each from the start position along the chord to where
 /// the earlier walls left the particle (the straight step until one touches it). A
@@ -328,17 +525,18 @@ fn resolve_walls(
     p: &mut Point,
     v: &mut Vector,
     report: &mut PassReport,
-) -> bool {
+) -> (bool, Option<usize>) {
     let n = ctxs.len();
     let start = *p;
     let mut touched = false;
+    let mut last = None;
     // Walls in a row, the changing one included, that left the path as it was.
     let mut quiet = 0;
     let mut evaluations = 0;
     while quiet < n {
         if evaluations == MAX_ROUNDS * n {
             *p = start;
-            return false;
+            return (false, last);
         }
         let ctx = &ctxs[evaluations % n];
         // After the first round only contacts are counted: the particle was tested once.
@@ -355,6 +553,7 @@ fn resolve_walls(
             *p = q;
             *v = u;
             touched = true;
+            last = Some(evaluations % n);
             quiet = 1;
         } else {
             if !touched {
@@ -371,7 +570,7 @@ fn resolve_walls(
         }
         evaluations += 1;
     }
-    true
+    (true, last)
 }
 
 #[cfg(test)]
@@ -475,7 +674,7 @@ mod tests {
             .unwrap();
             sample_shape(&s, spec).unwrap()
         };
-        let walls = SdfWalls::new(
+        let mut walls = SdfWalls::new(
             vec![Wall::new(floor()), Wall::new(ceiling)],
             Box::new(Predictive::variant(Variant::Exact)),
         )
@@ -525,7 +724,7 @@ mod tests {
     #[test]
     fn a_particle_sliding_off_one_wall_is_held_by_the_one_before() {
         use rand::{Rng, SeedableRng};
-        let walls = plate_and_side_wall();
+        let mut walls = plate_and_side_wall();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let n = 20_000;
         let mut p: Vec<Point> = (0..n)

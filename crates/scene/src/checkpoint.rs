@@ -48,6 +48,9 @@ struct Header<S> {
     pending_steps: Vec<(Real, u32)>,
     #[serde(default)]
     hold: Option<sph_core::Hold>,
+    /// The dynamic bodies' state (exact: JSON numbers round-trip bitwise).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    boundary_state: Vec<Real>,
     run: S,
 }
 
@@ -65,6 +68,7 @@ pub fn write<S: serde::Serialize>(path: &Path, snapshot: &Snapshot, run: &S) -> 
         solver: snapshot.solver.clone(),
         pending_steps: snapshot.pending_steps.clone(),
         hold: snapshot.hold,
+        boundary_state: snapshot.boundary_state.clone(),
         run,
     };
     let json = serde_json::to_vec(&header).map_err(|e| SceneError::Invalid {
@@ -183,6 +187,7 @@ pub fn read<S: serde::de::DeserializeOwned>(path: &Path) -> Result<(Snapshot, S)
         solver_state,
         pending_steps: header.pending_steps,
         hold: header.hold,
+        boundary_state: header.boundary_state,
     };
     Ok((snapshot, header.run))
 }
@@ -384,6 +389,7 @@ mod tests {
             emitters: vec![0.0125],
             solver: "dfsph".into(),
             solver_state: vec![vec![1.0, 2.0], vec![]],
+            boundary_state: vec![0.5, -1.0 / 3.0],
             pending_steps: vec![(0.0025, 1)],
             hold: Some(sph_core::Hold {
                 dt: 0.0025,

@@ -19,6 +19,42 @@ pub struct WallSample {
     /// Velocity of the wall's material at the particle's position, m/s (world): zero for
     /// a still wall.
     pub velocity: Vector,
+    /// Which wall of the boundary this is, `0..` in the boundary's own order: the index
+    /// that [`Boundary::push`] gives each wall's load under.
+    pub wall: usize,
+}
+
+/// What the fluid's wall pressure gave one wall over a step, world frame: the opposite of
+/// the momentum the wall term gave the particles near it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WallLoad {
+    /// Impulse on the wall, N s.
+    pub impulse: Vector,
+    /// Its moment about the world origin, N m s: `Σ x_i × J_i` over the particles `x_i`
+    /// (where each particle's share `J_i` acts, on the line through it along the wall's
+    /// normal).
+    pub moment: Vector,
+}
+
+impl WallLoad {
+    /// Adds another load.
+    pub fn merge(&mut self, o: &WallLoad) {
+        self.impulse += o.impulse;
+        self.moment += o.moment;
+    }
+}
+
+/// The fluid's push on the walls over the coming step, handed to [`Boundary::push`].
+#[derive(Clone, Copy, Debug)]
+pub struct FluidPush<'a> {
+    /// The wall pressure's load on each wall, by [`WallSample::wall`].
+    pub loads: &'a [WallLoad],
+    /// The step's length, seconds.
+    pub dt: Real,
+    /// Gravity, m/s² (world).
+    pub gravity: Vector,
+    /// Mass of one particle, kg: the collision pass's momentum changes are per particle.
+    pub particle_mass: Real,
 }
 
 /// Counts of one collision pass, summed over walls: a particle tested against two walls
@@ -93,7 +129,7 @@ pub trait Boundary: Send + Sync {
     /// # Errors
     /// Whatever the walls refuse (a step or thickness the collision mode cannot handle).
     fn advance(
-        &self,
+        &mut self,
         positions: &mut [Point],
         velocities: &mut [Vector],
         dt: Real,
@@ -105,6 +141,51 @@ pub trait Boundary: Send + Sync {
     /// # Errors
     /// Whatever the walls refuse.
     fn project_out(&self, positions: &mut [Point]) -> Result<usize, BoundaryError>;
+
+    /// How many walls the fluid pushes (walls that move by the loads on them); 0, the
+    /// default, lets the solver skip measuring its wall pressure's reaction.
+    fn pushed_walls(&self) -> usize {
+        0
+    }
+
+    /// Hands the walls the fluid's push over the coming step, before
+    /// [`Boundary::advance`] of the same step: walls that move by it take their motion
+    /// over the step from it (and from the collision impulses of the step before). Called
+    /// once a step, empty fluid included, only when [`Boundary::pushed_walls`] is above 0.
+    ///
+    /// # Errors
+    /// Whatever the walls refuse (a load or motion that is not finite).
+    fn push(&mut self, push: &FluidPush<'_>) -> Result<(), BoundaryError> {
+        let _ = push;
+        Ok(())
+    }
+
+    /// The walls' own state between steps, for a snapshot (empty, the default, for walls
+    /// whose state is a function of time).
+    fn state(&self) -> Vec<Real> {
+        Vec::new()
+    }
+
+    /// Puts the walls back in a state of [`Boundary::state`].
+    ///
+    /// # Errors
+    /// [`BoundaryError`] for a state that does not fit these walls; they are unchanged
+    /// then.
+    fn set_state(&mut self, state: &[Real]) -> Result<(), BoundaryError> {
+        if state.is_empty() {
+            Ok(())
+        } else {
+            Err(format!(
+                "walls without a state of their own were given {} values",
+                state.len()
+            )
+            .into())
+        }
+    }
+
+    /// The walls as `Any`, so the code that built them can read them back (their poses
+    /// for the frames) through the simulation that owns them.
+    fn as_any(&self) -> &dyn std::any::Any;
 }
 
 /// No walls: particles move freely.
@@ -119,7 +200,7 @@ impl Boundary for NoBoundary {
     fn for_each_wall(&self, _p: &Point, _reach: Real, _f: &mut dyn FnMut(WallSample)) {}
 
     fn advance(
-        &self,
+        &mut self,
         positions: &mut [Point],
         velocities: &mut [Vector],
         dt: Real,
@@ -135,5 +216,9 @@ impl Boundary for NoBoundary {
 
     fn project_out(&self, _positions: &mut [Point]) -> Result<usize, BoundaryError> {
         Ok(0)
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }

@@ -53,7 +53,7 @@ pub mod source;
 mod step_control;
 pub mod wall;
 
-pub use boundary::{Boundary, BoundaryReport, NoBoundary, WallSample};
+pub use boundary::{Boundary, BoundaryReport, FluidPush, NoBoundary, WallLoad, WallSample};
 pub use config::{Limits, MAX_STEP_HALVINGS, SimulationConfig, TimeStep};
 pub use error::{BlowUpReason, BoundaryError, Result, SphError};
 pub use fluid::{Fluid, FluidParams};

@@ -19,6 +19,7 @@ use crate::step_control::{Failure, Recovery, Step, StepController, Verdict, time
 use crate::wall::WallTable;
 
 mod snapshot;
+mod walls;
 
 pub use snapshot::Snapshot;
 
@@ -42,6 +43,9 @@ pub struct Simulation {
     wall_gradient: Vec<Vector>,
     /// `∇Z · v_wall` per particle; empty while every wall is still.
     wall_motion: Vec<Real>,
+    /// The solver's wall term per particle (see `SolverContext::wall_impulse`); empty
+    /// unless the fluid pushes some wall.
+    wall_push: Vec<Real>,
     time: Real,
     steps: u64,
     prepared: bool,
@@ -104,6 +108,7 @@ impl Simulation {
             wall_volume: Vec::new(),
             wall_gradient: Vec::new(),
             wall_motion: Vec::new(),
+            wall_push: Vec::new(),
             time: 0.0,
             steps: 0,
             prepared: false,
@@ -139,6 +144,12 @@ impl Simulation {
     /// The solver's name.
     pub fn solver_name(&self) -> &'static str {
         self.solver.name()
+    }
+
+    /// The walls, as given to [`Simulation::new`]; [`Boundary::as_any`] reads back the
+    /// concrete type.
+    pub fn boundary(&self) -> &dyn Boundary {
+        &*self.boundary
     }
 
     /// Simulated time, seconds.
@@ -378,7 +389,18 @@ impl Simulation {
         let n = self.fluid.len();
         let t_sort = Instant::now();
         report.timings.other += (t_sort - t0).as_secs_f64();
+        let pushed = self.boundary.pushed_walls() > 0;
         if n == 0 {
+            if pushed {
+                // Pushed walls fall and move on with no fluid about them.
+                self.boundary.set_time(self.time).map_err(SphError::Boundary)?;
+                self.push_walls(&[], dt)?;
+                let (mut p, mut v) = (Vec::new(), Vec::new());
+                report.boundary = self
+                    .boundary
+                    .advance(&mut p, &mut v, dt)
+                    .map_err(SphError::Boundary)?;
+            }
             self.time += dt;
             self.steps += 1;
             report.step = self.steps;
@@ -419,6 +441,10 @@ impl Simulation {
 
         // A solver error must leave the state as it was at the start of the step.
         self.saved_velocities.clone_from(&self.fluid.velocities);
+        self.wall_push.clear();
+        if pushed && !self.wall_gradient.is_empty() {
+            self.wall_push.resize(n, 0.0);
+        }
         let stats = self.solver.update_velocities(SolverContext {
             params: &self.config.fluid,
             gravity: self.config.gravity,
@@ -430,6 +456,7 @@ impl Simulation {
             wall_volume: &self.wall_volume,
             wall_gradient: &self.wall_gradient,
             wall_motion: &self.wall_motion,
+            wall_impulse: &mut self.wall_push,
             neighbours: &self.grid,
         });
         let stats = match stats {
@@ -448,6 +475,10 @@ impl Simulation {
         let t_collide = Instant::now();
         report.timings.forces = (t_collide - t_forces).as_secs_f64();
 
+        if pushed {
+            let loads = self.wall_loads();
+            self.push_walls(&loads, dt)?;
+        }
         if let Some(m) = &mut self.motion_start {
             m.clone_from(&self.fluid.positions);
         }
@@ -543,87 +574,6 @@ impl Simulation {
             self.fluid.add(&self.scratch[range.clone()], *velocity)?;
         }
         Ok(())
-    }
-
-    fn compute_walls(&mut self) -> Result<()> {
-        let n = self.fluid.len();
-        if self.boundary.is_empty() {
-            self.wall_volume.clear();
-            self.wall_gradient.clear();
-            self.wall_motion.clear();
-            return Ok(());
-        }
-        self.boundary.set_time(self.time).map_err(SphError::Boundary)?;
-        self.wall_volume.resize(n, 0.0);
-        self.wall_gradient.resize(n, Vector::zeros());
-        if self.boundary.wall_speed() > 0.0 {
-            self.compute_wall_motion();
-        } else {
-            self.wall_motion.clear();
-        }
-        let h = self.config.fluid.support();
-        let boundary = &*self.boundary;
-        let wall = &self.wall;
-        let same_tables = self.same_tables;
-        let wall_pressure = &self.wall_pressure;
-        self.wall_volume
-            .par_iter_mut()
-            .zip(self.wall_gradient.par_iter_mut())
-            .zip(self.fluid.positions.par_iter())
-            .with_min_len(512)
-            .for_each(|((z, g), p)| {
-                // Walls combine as a union, `Z = 1 - Π (1 - Z_k)`, not a sum: where two or
-                // three walls meet, a sum counts the space beyond both twice (+2% density at
-                // an edge, +6% in a corner of the rest lattice); the union is within 1%.
-                let mut open = 1.0;
-                let mut gs = Vector::zeros();
-                boundary.for_each_wall(p, h, &mut |w| {
-                    let (z, slab) = wall.sample(w.distance);
-                    let z = z.min(1.0);
-                    let slab = if same_tables {
-                        slab
-                    } else {
-                        wall_pressure.sample(w.distance).1
-                    };
-                    let gk = -w.normal * slab;
-                    gs = gs * (1.0 - z) + gk * open;
-                    open *= 1.0 - z;
-                });
-                *z = 1.0 - open;
-                *g = gs;
-            });
-        Ok(())
-    }
-
-    /// `∇Z · v_wall` per particle, combined over walls as `∇Z` is (see `compute_walls`).
-    fn compute_wall_motion(&mut self) {
-        let n = self.fluid.len();
-        self.wall_motion.resize(n, 0.0);
-        let h = self.config.fluid.support();
-        let boundary = &*self.boundary;
-        let wall = &self.wall;
-        let same_tables = self.same_tables;
-        let wall_pressure = &self.wall_pressure;
-        self.wall_motion
-            .par_iter_mut()
-            .zip(self.fluid.positions.par_iter())
-            .with_min_len(512)
-            .for_each(|(m, p)| {
-                let mut open = 1.0;
-                let mut flux = 0.0;
-                boundary.for_each_wall(p, h, &mut |w| {
-                    let z = wall.sample(w.distance).0.min(1.0);
-                    let slab = if same_tables {
-                        wall.sample(w.distance).1
-                    } else {
-                        wall_pressure.sample(w.distance).1
-                    };
-                    let gk = -w.normal * slab;
-                    flux = flux * (1.0 - z) + gk.dot(&w.velocity) * open;
-                    open *= 1.0 - z;
-                });
-                *m = flux;
-            });
     }
 
     fn compute_densities(&mut self) {

@@ -40,6 +40,10 @@ pub struct Snapshot {
     /// The shorter steps that follow a halving, while they hold.
     #[serde(default)]
     pub hold: Option<Hold>,
+    /// The walls' own state (see [`Boundary::state`](crate::Boundary::state)): empty
+    /// unless walls move by the fluid's push.
+    #[serde(default)]
+    pub boundary_state: Vec<Real>,
 }
 
 impl Simulation {
@@ -60,6 +64,7 @@ impl Simulation {
             solver_state: self.solver.state(),
             pending_steps,
             hold,
+            boundary_state: self.boundary.state(),
         }
     }
 
@@ -109,7 +114,17 @@ impl Simulation {
             snapshot.ids,
             snapshot.next_id,
         )?;
-        self.solver.set_state(snapshot.solver_state, fluid.len())?;
+        let walls_before = self.boundary.state();
+        self.boundary
+            .set_state(&snapshot.boundary_state)
+            .map_err(SphError::Boundary)?;
+        if let Err(e) = self.solver.set_state(snapshot.solver_state, fluid.len()) {
+            // Put back what the walls were given: the simulation is unchanged on an error.
+            self.boundary
+                .set_state(&walls_before)
+                .map_err(SphError::Boundary)?;
+            return Err(e);
+        }
         self.fluid = fluid;
         for (e, t) in self.emitters.iter_mut().zip(snapshot.emitters) {
             e.set_travelled(t);

@@ -122,6 +122,10 @@ pub struct Dfsph {
     relax: Vec<Real>,
     scratch: Vec<Vector>,
     grads: Vec<Vector>,
+    /// The unknowns applied this step, summed over both solves, while the walls' reaction
+    /// is measured (empty otherwise): the wall term moved particle `i` by
+    /// `-dt rho0 applied_i ∇Z_i`.
+    applied: Vec<Real>,
 }
 
 impl Dfsph {
@@ -150,6 +154,7 @@ impl Dfsph {
             relax: Vec::new(),
             scratch: Vec::new(),
             grads: Vec::new(),
+            applied: Vec::new(),
         })
     }
 }
@@ -291,8 +296,21 @@ impl Solver for Dfsph {
             rho0: ctx.params.rest_density,
             dt: ctx.dt,
         };
+        let track = !ctx.wall_gradient.is_empty() && !ctx.wall_impulse.is_empty();
+        self.applied.clear();
+        if track {
+            self.applied.resize(n, 0.0);
+        }
         let result = self.solve_step(&step, ctx.velocities, ctx.gravity, ctx.step);
         self.grads = grads;
+        if track && result.is_ok() {
+            let scale = ctx.dt * ctx.params.rest_density;
+            ctx.wall_impulse
+                .par_iter_mut()
+                .zip(self.applied.par_iter())
+                .with_min_len(1024)
+                .for_each(|(s, a)| *s = scale * a);
+        }
         result
     }
 
@@ -480,6 +498,7 @@ impl Dfsph {
             iterations = self.conjugate_gradient(step, v, which, tolerance, step_index)?;
         }
         step.apply(v, &self.total, None);
+        add_applied(&mut self.applied, &self.total);
 
         let mut residual;
         let mut sweeps = 0;
@@ -540,6 +559,7 @@ impl Dfsph {
                 });
             }
             step.apply(v, &self.k, Some(&mut self.total));
+            add_applied(&mut self.applied, &self.k);
             iterations += 1;
         }
         let warm = match which {
@@ -550,6 +570,18 @@ impl Dfsph {
             .zip(self.total.par_iter())
             .for_each(|(w, t)| *w = t * scale);
         Ok((iterations, residual))
+    }
+}
+
+/// Adds the unknowns just applied to `applied`, when the walls' reaction is measured
+/// (`applied` is empty otherwise).
+fn add_applied(applied: &mut [Real], k: &[Real]) {
+    if !applied.is_empty() {
+        applied
+            .par_iter_mut()
+            .zip(k.par_iter())
+            .with_min_len(1024)
+            .for_each(|(a, k)| *a += k);
     }
 }
 

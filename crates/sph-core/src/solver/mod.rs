@@ -46,6 +46,11 @@ pub struct SolverContext<'a> {
     /// Per particle, `∇Z · v_wall` (1/s): how fast the walls near it move into it,
     /// combined as `wall_gradient` is; empty where every wall is still.
     pub wall_motion: &'a [Real],
+    /// Empty unless the walls are pushed by the fluid; then the solver writes, per
+    /// particle, the `s` (m²/s) with which its wall term changed the particle's velocity
+    /// over the step, `Δv = -s ∇Z` (`∇Z` of `wall_gradient`), so the driver can hand the
+    /// walls the reaction.
+    pub wall_impulse: &'a mut [Real],
     /// Neighbour lists of the sorted positions.
     pub neighbours: &'a NeighbourGrid,
 }

@@ -144,6 +144,13 @@ impl Solver for Muller2003 {
             .zip(self.accel.par_iter())
             .with_min_len(1024)
             .for_each(|(v, a)| *v += a * dt);
+        if walls && !ctx.wall_impulse.is_empty() {
+            ctx.wall_impulse
+                .par_iter_mut()
+                .zip(pressure.par_iter().zip(rho.par_iter()))
+                .with_min_len(1024)
+                .for_each(|(s, (&p, &rho))| *s = p.max(0.0) / rho * dt);
+        }
         Ok(SolverStats::default())
     }
 }

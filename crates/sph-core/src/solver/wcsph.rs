@@ -160,6 +160,13 @@ impl Solver for Wcsph {
             .zip(self.accel.par_iter())
             .with_min_len(1024)
             .for_each(|(v, a)| *v += a * dt);
+        if walls && !ctx.wall_impulse.is_empty() {
+            ctx.wall_impulse
+                .par_iter_mut()
+                .zip(dp.par_iter())
+                .with_min_len(1024)
+                .for_each(|(s, &dpi)| *s = rho0 * dpi * dt);
+        }
         Ok(SolverStats::default())
     }
 }
