@@ -14,6 +14,10 @@
 
 use std::sync::Arc;
 
+mod contact;
+
+pub use contact::ContactReport;
+
 use collide_core::{
     Body, CollisionMode, Particles, PassOptions, PassReport, Pose, StepContext, StepMotion, Trajectory,
     map_chunks, resolve_one, validate_time_step,
@@ -103,8 +107,15 @@ pub struct SdfWalls {
     /// The mass of one particle, kg, from the last push.
     particle_mass: Real,
     /// Everything each wall has taken from the fluid since the start (wall pressure and
-    /// collision impulses), world frame.
+    /// collision impulses) and, for still walls, from the dynamic bodies' contacts, world
+    /// frame.
     taken: Vec<WallLoad>,
+    /// Each dynamic wall's surface points in its own frame (empty for other walls).
+    samples: Vec<Vec<Point>>,
+    /// Each dynamic wall's contacts with the still walls over the last step.
+    contacts: Vec<ContactReport>,
+    /// The deepest overlap of a dynamic body with a still wall after any step, metres.
+    deepest: Real,
 }
 
 /// A moving wall at the time set.
@@ -144,6 +155,18 @@ impl SdfWalls {
             stepping: vec![None; walls.len()],
             last_step: vec![None; walls.len()],
             taken: vec![WallLoad::default(); walls.len()],
+            samples: walls
+                .iter()
+                .map(|w| {
+                    if w.dynamic.is_some() {
+                        contact::surface_samples(&w.grid, w.thickness)
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect(),
+            contacts: vec![ContactReport::default(); walls.len()],
+            deepest: 0.0,
             walls,
             mode,
             options: PassOptions::default(),
@@ -183,6 +206,61 @@ impl SdfWalls {
     /// gravity on fluid and bodies, it closes the momentum budget of a run.
     pub fn taken(&self) -> &[WallLoad] {
         &self.taken
+    }
+
+    /// Each wall's contacts with the still walls over the last step (the default for
+    /// walls that are not dynamic).
+    pub fn contacts(&self) -> &[ContactReport] {
+        &self.contacts
+    }
+
+    /// The deepest overlap of a dynamic body's surface with a still wall after any step
+    /// so far, metres.
+    pub fn deepest_contact(&self) -> Real {
+        self.deepest
+    }
+
+    /// The still walls, as the dynamic bodies' contacts see them; `stepping` is the
+    /// dynamic wall whose body is out of it while it steps.
+    fn still_walls(&self, stepping: usize) -> Vec<contact::StillWall<'_>> {
+        self.walls
+            .iter()
+            .enumerate()
+            .filter(|(i, w)| *i != stepping && w.trajectory.is_none() && w.dynamic.is_none())
+            .map(|(index, w)| contact::StillWall {
+                index,
+                grid: &w.grid,
+                thickness: w.thickness,
+                friction: w.friction,
+            })
+            .collect()
+    }
+
+    /// Steps the dynamic body of wall `k` (taken out of it) over the step of `push`
+    /// under the fluid's `load`, gravity and its contacts with the still walls, which take
+    /// the contacts' reaction.
+    fn step_body(
+        &mut self,
+        k: usize,
+        body: &mut RigidBody,
+        load: &WallLoad,
+        push: &FluidPush<'_>,
+    ) -> Result<StepMotion, BoundaryError> {
+        body.apply_impulse_with_moment(load.impulse, load.moment)?;
+        let still = self.still_walls(k);
+        let (shares, active) = contact::resolve(body, &self.samples[k], &still, push.dt, push.gravity)?;
+        let motion = body.step(push.dt, push.gravity)?;
+        let report = contact::report(body, &self.samples[k], &still, active);
+        drop(still);
+        for (wall, impulse, moment) in shares {
+            self.taken[wall].merge(&WallLoad {
+                impulse: -impulse,
+                moment: -moment,
+            });
+        }
+        self.deepest = self.deepest.max(report.deepest);
+        self.contacts[k] = report;
+        Ok(motion)
     }
 
     /// Each wall's pose at the time set (the identity for a still wall).
@@ -265,12 +343,16 @@ impl Boundary for SdfWalls {
 
     fn push(&mut self, push: &FluidPush<'_>) -> Result<(), BoundaryError> {
         self.particle_mass = push.particle_mass;
-        for (k, w) in self.walls.iter_mut().enumerate() {
+        for k in 0..self.walls.len() {
             let load = push.loads.get(k).copied().unwrap_or_default();
             self.taken[k].merge(&load);
-            let Some(body) = &mut w.dynamic else { continue };
-            body.apply_impulse_with_moment(load.impulse, load.moment)?;
-            self.stepping[k] = Some(body.step(push.dt, push.gravity)?);
+            // Out of its wall while the still walls are read.
+            let Some(mut body) = self.walls[k].dynamic.take() else {
+                continue;
+            };
+            let stepped = self.step_body(k, &mut body, &load, push);
+            self.walls[k].dynamic = Some(body);
+            self.stepping[k] = Some(stepped?);
         }
         Ok(())
     }
@@ -286,6 +368,7 @@ impl Boundary for SdfWalls {
         for t in &self.taken {
             state.extend(t.impulse.iter().chain(t.moment.iter()));
         }
+        state.push(self.deepest);
         state
     }
 
@@ -294,14 +377,19 @@ impl Boundary for SdfWalls {
         if bodies == 0 && state.is_empty() {
             return Ok(());
         }
-        let expected = bodies * STATE_LEN + 6 * self.walls.len();
+        let expected = bodies * STATE_LEN + 6 * self.walls.len() + 1;
         if state.len() != expected {
             return Err(format!(
                 "a state of {} values for walls that hold {expected} ({bodies} dynamic bodies of \
-                 {STATE_LEN} and 6 per wall for what it took from the fluid)",
+                 {STATE_LEN}, 6 per wall for what it took from the fluid, and the deepest contact)",
                 state.len()
             )
             .into());
+        }
+        let (state, deepest) = state.split_at(state.len() - 1);
+        let deepest = deepest[0];
+        if !(deepest.is_finite() && deepest >= 0.0) {
+            return Err(format!("a deepest contact of {deepest} m is not a depth").into());
         }
         let (body_state, taken) = state.split_at(bodies * STATE_LEN);
         let mut restored = Vec::with_capacity(bodies);
@@ -328,6 +416,7 @@ impl Boundary for SdfWalls {
             t.impulse = Vector::new(v[0], v[1], v[2]);
             t.moment = Vector::new(v[3], v[4], v[5]);
         }
+        self.deepest = deepest;
         self.stepping.iter_mut().for_each(|s| *s = None);
         self.last_step.iter_mut().for_each(|s| *s = None);
         self.move_to(self.time)?;
