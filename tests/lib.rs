@@ -3,6 +3,7 @@
 mod collide_penetration;
 mod collide_predictive;
 mod committed;
+mod coupling;
 mod interrupted;
 mod parsers;
 mod scenes;

@@ -65,11 +65,11 @@ fn crates_depend_only_downwards() {
         ("collide-core", 1),
         ("collide-penetration", 2),
         ("collide-predictive", 2),
-        ("fluid-walls", 2),
         ("rigid", 2),
-        ("scene", 3),
-        ("harness", 4),
-        ("thinwall", 5),
+        ("fluid-walls", 3),
+        ("scene", 4),
+        ("harness", 5),
+        ("thinwall", 6),
     ];
     let names: Vec<&str> = layers.iter().map(|(n, _)| *n).collect();
     let layer = |n: &str| layers.iter().find(|(m, _)| *m == n).map(|(_, l)| *l);
@@ -95,7 +95,7 @@ fn crates_depend_only_downwards() {
     let deps = local_dependencies(&walls, &names);
     assert!(
         deps.iter()
-            .all(|d| ["sdf-grid", "sph-core", "collide-core"].contains(&d.as_str())),
+            .all(|d| ["sdf-grid", "sph-core", "collide-core", "rigid"].contains(&d.as_str())),
         "fluid-walls names no collision mode: {deps:?}"
     );
     let rigid = std::fs::read_to_string(root().join("crates/rigid/Cargo.toml")).unwrap();

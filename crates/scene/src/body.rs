@@ -10,6 +10,7 @@ use sdf_grid::generate::{MeshSdfOptions, SignMode, mesh_to_grid, sample_shape};
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, Geometry, GridSpec, SdfError, SdfGrid, Shape, Side, Surface};
 
+use crate::dynamic::DynamicDesc;
 use crate::error::{Result, SceneError};
 use crate::leaks::LeakBody;
 use crate::motion::{MotionDesc, MotionFault};
@@ -265,6 +266,10 @@ pub struct BodyDesc {
     /// grid are in the body's own frame, which the motion carries through the world.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<MotionDesc>,
+    /// A body that the fluid pushes (see [`crate::dynamic`]); a body has a `motion` or is
+    /// `dynamic`, not both. Its shape is placed in the world as generated at time 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic: Option<DynamicDesc>,
 }
 
 /// The field path of a fault inside a motion, below the body's `motion` key.
@@ -436,6 +441,17 @@ pub fn build_body(desc: BodyDesc, base: &Path, source: &Path) -> Result<LoadedBo
         })?;
     }
     let (geometry, mesh_file) = geometry(&desc, base, &invalid)?;
+    if let Some(dynamic) = &desc.dynamic {
+        if desc.motion.is_some() {
+            return Err(invalid(
+                "dynamic",
+                "a body moves by its \"motion\" or by the fluid's push (\"dynamic\"), not both".into(),
+            ));
+        }
+        dynamic
+            .rigid_body(&desc, &geometry)
+            .map_err(|(field, message)| invalid(&field, message))?;
+    }
     let h = desc.cell_size.0;
     let margin = default_margin(&desc);
     let domain = match (&desc.domain, geometry.surface().bounds()) {
@@ -601,15 +617,39 @@ impl LoadedBody {
         Ok(Some(trajectory))
     }
 
-    /// Whether the body moves.
+    /// Whether the body moves (along a prescribed motion or pushed by the fluid).
     pub fn is_moving(&self) -> bool {
-        self.desc.motion.is_some()
+        self.desc.motion.is_some() || self.desc.dynamic.is_some()
     }
 
-    /// The fluid wall this body stands for: its grid, contact parameters and path.
+    /// Whether the fluid pushes the body.
+    pub fn is_dynamic(&self) -> bool {
+        self.desc.dynamic.is_some()
+    }
+
+    /// The rigid body this body is when it is dynamic, at its generated pose with its
+    /// start velocities; `None` otherwise.
     ///
     /// # Errors
-    /// As [`LoadedBody::trajectory`].
+    /// [`SceneError::Invalid`] naming the field, when `desc` was changed since the body
+    /// was built to a `dynamic` key that describes no body.
+    pub fn rigid_body(&self) -> Result<Option<rigid::RigidBody>> {
+        let Some(dynamic) = &self.desc.dynamic else {
+            return Ok(None);
+        };
+        let body = dynamic
+            .rigid_body(&self.desc, &self.geometry)
+            .map_err(|(field, message)| {
+                SceneError::invalid_field(self.desc.name.as_deref().unwrap_or("body"), field, message)
+            })?;
+        Ok(Some(body))
+    }
+
+    /// The fluid wall this body stands for: its grid, contact parameters and path, or
+    /// its rigid body when it is dynamic.
+    ///
+    /// # Errors
+    /// As [`LoadedBody::trajectory`] and [`LoadedBody::rigid_body`].
     pub fn wall(&self) -> Result<fluid_walls::Wall> {
         Ok(fluid_walls::Wall {
             grid: self.grid.clone(),
@@ -617,6 +657,7 @@ impl LoadedBody {
             restitution: self.desc.restitution.0,
             friction: self.desc.friction.0,
             trajectory: self.trajectory()?,
+            dynamic: self.rigid_body()?,
         })
     }
 }

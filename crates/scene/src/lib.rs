@@ -23,6 +23,7 @@
 pub mod body;
 pub mod checkpoint;
 pub mod dam_break;
+pub mod dynamic;
 pub mod error;
 pub mod frames;
 pub mod io;

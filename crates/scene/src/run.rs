@@ -27,7 +27,9 @@
 //! rotation, the OBJ imported without axis conversion). The poses come from the body's
 //! trajectory, a pure function of time, so `bodies.jsonl` is rewritten whole with every
 //! frame, atomically (as `frames.pvd` is), and again on [`resume`] for the frames its
-//! checkpoint names.
+//! checkpoint names. A dynamic body (one the fluid pushes) has its lines too, with its
+//! `"center_of_mass": [x, y, z]` (metres, world) added; its poses are taken from the
+//! simulation at each frame and kept in the checkpoint.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -71,14 +73,18 @@ pub struct BodyPose {
     pub translation: [Real; 3],
     /// `R` of `X = R x + T`, a unit quaternion `[w, x, y, z]`.
     pub rotation: [Real; 4],
+    /// A dynamic body's centre of mass, metres (world); absent for a prescribed motion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center_of_mass: Option<[Real; 3]>,
 }
 
-/// A moving body of a run: its name, its path and the file of its surface.
+/// A moving body of a run: its name, its path (`None` for a dynamic body) and the file
+/// of its surface.
 #[derive(Clone, Debug)]
 struct Moving {
     index: usize,
     name: String,
-    trajectory: Arc<dyn Trajectory>,
+    trajectory: Option<Arc<dyn Trajectory>>,
     surface_file: String,
 }
 
@@ -86,9 +92,10 @@ struct Moving {
 fn moving_bodies(scene: &LoadedScene) -> Result<Vec<Moving>> {
     let mut out: Vec<Moving> = Vec::new();
     for (index, (body, name)) in scene.bodies.iter().zip(&scene.names).enumerate() {
-        let Some(trajectory) = body.trajectory()? else {
+        if !body.is_moving() {
             continue;
-        };
+        }
+        let trajectory = body.trajectory()?;
         let stem: String = name
             .chars()
             .map(|c| {
@@ -115,19 +122,28 @@ fn moving_bodies(scene: &LoadedScene) -> Result<Vec<Moving>> {
 }
 
 /// `bodies.jsonl` for the frames at `times`: every moving body at every frame, frame by
-/// frame.
-fn bodies_jsonl(moving: &[Moving], times: &[Real]) -> String {
+/// frame; a dynamic body's poses come from `dynamic`, as the run recorded them.
+fn bodies_jsonl(moving: &[Moving], times: &[Real], dynamic: &[BodyPose]) -> String {
     let mut text = String::new();
     for (frame, &time) in times.iter().enumerate() {
         for m in moving {
-            let pose = m.trajectory.pose_at(time);
-            let q = pose.rotation.coords;
-            let line = BodyPose {
-                frame,
-                time,
-                body: m.name.clone(),
-                translation: pose.translation.into(),
-                rotation: [q.w, q.x, q.y, q.z],
+            let line = match &m.trajectory {
+                Some(t) => {
+                    let pose = t.pose_at(time);
+                    let q = pose.rotation.coords;
+                    BodyPose {
+                        frame,
+                        time,
+                        body: m.name.clone(),
+                        translation: pose.translation.into(),
+                        rotation: [q.w, q.x, q.y, q.z],
+                        center_of_mass: None,
+                    }
+                }
+                None => match dynamic.iter().find(|p| p.frame == frame && p.body == m.name) {
+                    Some(p) => p.clone(),
+                    None => continue,
+                },
             };
             // A struct of numbers and a string always encodes.
             text.push_str(&serde_json::to_string(&line).unwrap_or_default());
@@ -135,6 +151,40 @@ fn bodies_jsonl(moving: &[Moving], times: &[Real]) -> String {
         }
     }
     text
+}
+
+/// The poses of the dynamic bodies of `moving` where `sim` stands, as frame `frame`.
+fn dynamic_poses(sim: &Simulation, moving: &[Moving], frame: usize) -> Vec<BodyPose> {
+    let Some(walls) = sim.boundary().as_any().downcast_ref::<fluid_walls::SdfWalls>() else {
+        return Vec::new();
+    };
+    let bodies: Vec<_> = walls.bodies().collect();
+    moving
+        .iter()
+        .filter(|m| m.trajectory.is_none())
+        .filter_map(|m| {
+            let body = bodies.get(m.index).copied().flatten()?;
+            let pose = body.pose();
+            let q = pose.rotation.coords;
+            Some(BodyPose {
+                frame,
+                time: sim.time(),
+                body: m.name.clone(),
+                translation: pose.translation.into(),
+                rotation: [q.w, q.x, q.y, q.z],
+                center_of_mass: Some(body.position().into()),
+            })
+        })
+        .collect()
+}
+
+/// The motion over the last step of each dynamic wall of `sim`, for the leak counter.
+fn stepped_motions(sim: &Simulation) -> Vec<Option<collide_core::StepMotion>> {
+    sim.boundary()
+        .as_any()
+        .downcast_ref::<fluid_walls::SdfWalls>()
+        .map(|w| w.last_step_motions().to_vec())
+        .unwrap_or_default()
 }
 
 /// Writes each moving body's surface, in its own frame, as `body_NAME.obj` and
@@ -230,6 +280,10 @@ pub struct Summary {
     pub escaped: u64,
     /// Particles projected out of bodies before the first step.
     pub projected: u64,
+    /// Particles of the fluid blocks left out because a dynamic body stands there.
+    pub removed_in_bodies: u64,
+    /// The deepest overlap of a dynamic body with a still body after any step, metres.
+    pub deepest_contact: Real,
     /// Steps taken.
     pub steps: u64,
     /// Simulated seconds.
@@ -278,6 +332,8 @@ struct Totals {
     emitted: u64,
     escaped: u64,
     projected: u64,
+    #[serde(default)]
+    removed_in_bodies: u64,
     max_particles: usize,
     density_error_sum: Real,
     density_error_max: Real,
@@ -306,6 +362,9 @@ struct RunState {
     #[serde(default)]
     inputs: Vec<Input>,
     frame_times: Vec<Real>,
+    /// The dynamic bodies' poses at each frame, for `bodies.jsonl`.
+    #[serde(default)]
+    dynamic_poses: Vec<BodyPose>,
     leaked_ids: Vec<Vec<u32>>,
     totals: Totals,
     wall_seconds: Real,
@@ -370,9 +429,11 @@ pub fn run(
         base,
         inputs,
         frame_times: Vec::new(),
+        dynamic_poses: Vec::new(),
         leaked_ids: Vec::new(),
         totals: Totals {
             projected: projected as u64,
+            removed_in_bodies: scene.removed_in_bodies()?,
             max_particles: sim.fluid().len(),
             ..Totals::default()
         },
@@ -466,7 +527,8 @@ pub fn resume(out: &Path, observe: &mut dyn FnMut(&Progress) -> Flow) -> Result<
     let moving = moving_bodies(&scene)?;
     write_surfaces(out, &scene, &moving)?;
     if !moving.is_empty() {
-        crate::io::write_string(&out.join(BODIES_FILE), &bodies_jsonl(&moving, &state.frame_times))?;
+        let text = bodies_jsonl(&moving, &state.frame_times, &state.dynamic_poses);
+        crate::io::write_string(&out.join(BODIES_FILE), &text)?;
     }
     let mut runner = Runner {
         scene: &scene,
@@ -553,8 +615,9 @@ impl Runner<'_> {
             t.timings.add(&r.timings);
             if let Some(start) = self.sim.motion_start() {
                 let f = self.sim.fluid();
+                let motions = stepped_motions(&self.sim);
                 self.counter
-                    .record(&f.ids, start, &f.positions, start_time, r.dt)?;
+                    .record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
             }
             let due = self.state.frame_times.len() as Real / rate;
             let last = sph_core::time_reached(self.sim.time(), duration);
@@ -633,11 +696,13 @@ impl Runner<'_> {
             &output.formats,
         )?;
         self.state.frame_times.push(self.sim.time());
+        let poses = dynamic_poses(&self.sim, &self.moving, index);
+        self.state.dynamic_poses.extend(poses);
         if output.formats.contains(&FrameFormat::Vtk) {
             crate::io::write_string(&self.out.join(PVD_FILE), &pvd(&self.state.frame_times))?;
         }
         if !self.moving.is_empty() {
-            let text = bodies_jsonl(&self.moving, &self.state.frame_times);
+            let text = bodies_jsonl(&self.moving, &self.state.frame_times, &self.state.dynamic_poses);
             crate::io::write_string(&self.out.join(BODIES_FILE), &text)?;
         }
         Ok(())
@@ -675,6 +740,13 @@ impl Runner<'_> {
             emitted: t.emitted,
             escaped: t.escaped,
             projected: t.projected,
+            removed_in_bodies: t.removed_in_bodies,
+            deepest_contact: self
+                .sim
+                .boundary()
+                .as_any()
+                .downcast_ref::<fluid_walls::SdfWalls>()
+                .map_or(0.0, fluid_walls::SdfWalls::deepest_contact),
             steps,
             simulated_time: self.sim.time(),
             wall_time: wall,
@@ -958,6 +1030,7 @@ mod tests {
                 crc: 9,
             }],
             frame_times: vec![0.0],
+            dynamic_poses: Vec::new(),
             leaked_ids: Vec::new(),
             totals: Totals::default(),
             wall_seconds: 1.0,

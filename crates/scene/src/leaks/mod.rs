@@ -137,7 +137,7 @@ mod tests;
 
 use std::sync::Arc;
 
-use collide_core::Trajectory;
+use collide_core::{StepMotion, Trajectory};
 use rayon::prelude::*;
 use sdf_grid::math::{Aabb, Point, Real, Vector};
 use sdf_grid::{FieldKind, Geometry, SdfGrid, Shape, Side, Surface};
@@ -353,6 +353,25 @@ impl LeakCounter {
         time: Real,
         dt: Real,
     ) -> Result<usize> {
+        self.record_stepped(ids, previous, current, time, dt, &[])
+    }
+
+    /// [`LeakCounter::record`] with the motions over the step of bodies that move by no
+    /// trajectory (dynamic bodies, stepped by the loads on them): `motions[k]`, where it is
+    /// `Some`, is body `k`'s motion over the step; bodies beyond the slice, or with `None`,
+    /// move by their trajectory or stand still.
+    ///
+    /// # Errors
+    /// As [`LeakCounter::record`].
+    pub fn record_stepped(
+        &mut self,
+        ids: &[u32],
+        previous: &[Point],
+        current: &[Point],
+        time: Real,
+        dt: Real,
+        motions: &[Option<StepMotion>],
+    ) -> Result<usize> {
         const INPUT: &str = "leak counter: record";
         if previous.len() != ids.len() || current.len() != ids.len() {
             return Err(SceneError::invalid(
@@ -383,7 +402,11 @@ impl LeakCounter {
         let motions = self
             .bodies
             .iter()
-            .map(|b| {
+            .enumerate()
+            .map(|(k, b)| {
+                if let Some(Some(m)) = motions.get(k) {
+                    return Ok(Some(*m));
+                }
                 b.trajectory
                     .as_ref()
                     .map(|t| t.step_motion(time, dt))

@@ -1,0 +1,208 @@
+//! Two-way coupling through the scene API: bodies the fluid pushes, and the momentum
+//! that fluid and bodies exchange.
+
+use std::path::Path;
+
+use fluid_walls::SdfWalls;
+use rstest::rstest;
+use scene::LoadedScene;
+use sdf_grid::math::{Real, Vector};
+use sph_core::Simulation;
+
+/// A scene in the open (no gravity, no static walls): a blob of water at 1 m/s strikes
+/// a free body of the given shape, off its centre so that both spin.
+fn blob_on_free_body(solver: &str, body: &str, dt: Real) -> String {
+    format!(
+        r#"{{
+  "solver": {solver},
+  "spacing": 0.02,
+  "gravity": [0, 0, 0],
+  "time_step": {{"fixed": {dt}}},
+  "duration": 1.0,
+  "collision": "predictive",
+  "domain": {{"min": [-2.5, -2.5, -2.5], "max": [2.5, 2.5, 2.5]}},
+  "fluid": [{{"min": [-0.42, -0.02, -0.1], "max": [-0.22, 0.18, 0.1], "velocity": [1.0, 0, 0]}}],
+  "bodies": [{body}]
+}}"#
+    )
+}
+
+const SPHERE: &str = r#"{"name": "ball", "shape": {"kind": "sphere", "center": [0, 0, 0], "radius": 0.1},
+  "cell_size": 0.01, "restitution": 0.5, "friction": 0.3, "dynamic": {"density": 700}}"#;
+
+const BOX: &str = r#"{"name": "crate", "shape": {"kind": "box", "min": [-0.08, -0.12, -0.1], "max": [0.08, 0.06, 0.1]},
+  "cell_size": 0.01, "restitution": 0.0, "friction": 0.5, "dynamic": {"mass": 2.5, "angular_velocity": [0, 0, 1]}}"#;
+
+/// The fluid's and the bodies' total linear momentum (kg m/s) and angular momentum about
+/// the origin (kg m²/s), loads gathered for the next step included.
+fn momentum(sim: &Simulation) -> (Vector, Vector) {
+    let m = sim.config().fluid.mass();
+    let fluid = sim.fluid();
+    let mut p = Vector::zeros();
+    let mut l = Vector::zeros();
+    for (x, v) in fluid.positions.iter().zip(&fluid.velocities) {
+        p += v * m;
+        l += x.coords.cross(&(v * m));
+    }
+    let walls = sim
+        .boundary()
+        .as_any()
+        .downcast_ref::<SdfWalls>()
+        .expect("a scene's walls");
+    for b in walls.bodies().flatten() {
+        let c = b.position().coords;
+        let pending = b.loads();
+        p += b.linear_momentum() + pending.impulse;
+        l += c.cross(&(b.linear_momentum() + pending.impulse))
+            + b.angular_momentum()
+            + pending.angular_impulse;
+    }
+    (p, l)
+}
+
+// The solvers without their velocity smoothing: XSPH's weights `1/ρ_j` and the Laplacian
+// viscosity's pull along `v_j - v_i` are not pairwise central, so they alone move the
+// fluid's own momentum and angular momentum where its velocities differ.
+const DFSPH: &str = r#"{"name": "dfsph", "xsph": 0}"#;
+const WCSPH: &str = r#"{"name": "wcsph", "viscosity": 0}"#;
+const MULLER: &str = r#"{"name": "muller2003", "viscosity": 0}"#;
+
+/// Momentum and angular momentum of fluid and body stay what they were to rounding while
+/// the blob splashes on the body, whatever the solver: the wall pressure's reaction and
+/// the collision impulses go back to the body whole.
+#[rstest]
+#[case::dfsph_sphere(DFSPH, SPHERE, 0.004)]
+#[case::dfsph_box(DFSPH, BOX, 0.004)]
+#[case::wcsph_box(WCSPH, BOX, 0.001)]
+#[case::muller_sphere(MULLER, SPHERE, 0.001)]
+fn a_blob_striking_a_free_body_keeps_the_momentum(
+    #[case] solver: &str,
+    #[case] body: &str,
+    #[case] dt: Real,
+) {
+    let text = blob_on_free_body(solver, body, dt);
+    let scene = LoadedScene::from_text(text, Path::new("blob.json"), Path::new(".")).unwrap();
+    let mut sim = scene.build().unwrap();
+    sim.prepare().unwrap();
+    let (p0, l0) = momentum(&sim);
+    let particles = sim.fluid().len();
+    let scale_p = p0.norm();
+    // The angular scale: the blob's momentum at the reach of the scene.
+    let scale_l = scale_p * 0.5;
+    let mut worst: (Real, Real) = (0.0, 0.0);
+    let mut body_moved = 0.0;
+    while sim.time() < 1.0 - 1e-9 {
+        sim.step().unwrap();
+        let (p, l) = momentum(&sim);
+        worst.0 = worst.0.max((p - p0).norm() / scale_p);
+        worst.1 = worst.1.max((l - l0).norm() / scale_l);
+        let walls = sim.boundary().as_any().downcast_ref::<SdfWalls>().unwrap();
+        let b = walls.bodies().flatten().next().unwrap();
+        body_moved = b.linear_momentum().norm() / scale_p;
+    }
+    // Particles that leave the domain take their momentum with them.
+    assert_eq!(sim.fluid().len(), particles, "particles left the domain");
+    assert!(
+        worst.0 < 1e-9,
+        "linear momentum drifted by {:e} of the blob's",
+        worst.0
+    );
+    assert!(
+        worst.1 < 1e-9,
+        "angular momentum drifted by {:e} of its scale",
+        worst.1
+    );
+    // The test means something only if the blob gave the body a real push.
+    assert!(
+        body_moved > 0.05,
+        "the body took only {body_moved} of the blob's momentum"
+    );
+}
+
+/// A scene in a tank with the given bodies after the tank, for the faults below.
+fn tank_with(bodies: &str) -> String {
+    format!(
+        r#"{{
+  "solver": {{"name": "dfsph"}},
+  "spacing": 0.02,
+  "time_step": {{"fixed": 0.005}},
+  "duration": 0.1,
+  "domain": {{"min": [-0.05, -0.05, -0.05], "max": [0.65, 0.65, 0.65]}},
+  "fluid": [{{"min": [0.02, 0.02, 0.02], "max": [0.58, 0.3, 0.58]}}],
+  "bodies": [
+    {{"name": "tank", "shape": {{"kind": "box", "min": [0, 0, 0], "max": [0.6, 0.6, 0.6]}}, "invert": true,
+     "cell_size": 0.02}},
+{bodies}
+  ]
+}}"#
+    )
+}
+
+fn scene_error(text: String) -> String {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    match LoadedScene::from_text(text, Path::new("scene.json"), &base) {
+        Ok(_) => panic!("the scene was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const CRATE: &str = r#"    {"name": "crate", "shape": {"kind": "box", "min": [0.2, 0.25, 0.2], "max": [0.4, 0.35, 0.4]},
+     "cell_size": 0.01,"#;
+
+/// Each fault of a dynamic body is refused at its line, naming its field and what is
+/// wrong.
+#[rstest]
+#[case::neither(format!("{CRATE}\n     \"dynamic\": {{}}}}"), 13, "bodies[1].dynamic", "exactly one")]
+#[case::both(format!("{CRATE}\n     \"dynamic\": {{\"density\": 500, \"mass\": 2}}}}"), 13, "bodies[1].dynamic", "2 given")]
+#[case::zero_mass(format!("{CRATE}\n     \"dynamic\": {{\"mass\": 0}}}}"), 13, "bodies[1].dynamic.mass", "")]
+#[case::negative_density(format!("{CRATE}\n     \"dynamic\": {{\"density\": -5}}}}"), 13, "bodies[1].dynamic.density", "")]
+#[case::nan_velocity(format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1, \"linear_velocity\": [0, NaN, 0]}}}}"), 13, "bodies[1].dynamic.linear_velocity[1]", "")]
+#[case::areal_solid(format!("{CRATE}\n     \"dynamic\": {{\"areal_density\": 5}}}}"), 13, "bodies[1].dynamic.areal_density", "for shells")]
+#[case::shell_density(
+    r#"    {"name": "cup", "shape": {"kind": "mesh", "path": "cup.obj"}, "shell": true, "thickness": 0.004,
+     "cell_size": 0.004, "dynamic": {"density": 800}}"#.to_string(),
+    12, "bodies[1].dynamic.density", "no volume")]
+#[case::open_mesh_solid(
+    r#"    {"name": "cup", "shape": {"kind": "mesh", "path": "cup.obj"},
+     "cell_size": 0.004, "dynamic": {"density": 800}}"#.to_string(),
+    11, "bodies[1].shell", "the mesh is open")]
+#[case::with_motion(format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1}}, \"motion\": {{\"constant\": {{}}}}}}"), 13, "bodies[1].dynamic", "not both")]
+#[case::two_dynamic(
+    format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1}}}},\n    {{\"name\": \"ball\", \"shape\": {{\"kind\": \"sphere\", \"center\": [0.3, 0.5, 0.3], \"radius\": 0.05}},\n     \"cell_size\": 0.01, \"dynamic\": {{\"mass\": 1}}}}"),
+    15, "bodies[2].dynamic", "at most one dynamic body")]
+#[case::overlapping(
+    format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1}}}},\n    {{\"name\": \"post\", \"shape\": {{\"kind\": \"sphere\", \"center\": [0.3, 0.35, 0.3], \"radius\": 0.05}},\n     \"cell_size\": 0.01}}"),
+    11, "bodies[1].shape", "starts overlapping body `post`")]
+fn a_bad_dynamic_body_is_refused_at_its_line(
+    #[case] bodies: String,
+    #[case] line: usize,
+    #[case] field: &str,
+    #[case] words: &str,
+) {
+    let m = scene_error(tank_with(&bodies));
+    assert!(m.starts_with(&format!("scene.json:{line}:")), "{m}");
+    assert!(m.contains(field) && m.contains(words), "{m}");
+}
+
+/// A dynamic body placed in the fluid displaces it: the particles where it stands are
+/// left out and counted, none is pushed out into a pile.
+#[test]
+fn a_body_placed_in_the_fluid_displaces_it() {
+    let text = tank_with(&format!("{CRATE}\n     \"dynamic\": {{\"density\": 500}}}}"));
+    let scene = LoadedScene::from_text(text, Path::new("scene.json"), Path::new(".")).unwrap();
+    let removed = scene.removed_in_bodies().unwrap();
+    let mut sim = scene.build().unwrap();
+    // The crate's 0.2 × 0.05 × 0.2 m below the surface at 0.3 m, and a particle radius
+    // about it: 0.22 × 0.07 × 0.22 m at 0.02 m spacing, about 11 × 3.5 × 11 particles.
+    assert!((350..=600).contains(&removed), "{removed} removed");
+    let tank_only = LoadedScene::from_text(
+        tank_with("").replace("},\n\n  ]", "}\n  ]"),
+        Path::new("s.json"),
+        Path::new("."),
+    )
+    .unwrap()
+    .build()
+    .unwrap();
+    assert_eq!(sim.fluid().len() as u64 + removed, tank_only.fluid().len() as u64);
+    assert_eq!(sim.prepare().unwrap(), 0, "no particle needed projecting out");
+}
