@@ -178,8 +178,10 @@ fn dynamic_poses(sim: &Simulation, moving: &[Moving], frame: usize) -> Vec<BodyP
         .collect()
 }
 
-/// The motion over the last step of each dynamic wall of `sim`, for the leak counter.
-fn stepped_motions(sim: &Simulation) -> Vec<Option<collide_core::StepMotion>> {
+/// The motion over the last step of each dynamic wall of `sim` (`None` for other walls),
+/// for [`crate::leaks::LeakCounter::record_stepped`]: a dynamic body moves by no
+/// trajectory, so each step is judged where the body went over it.
+pub fn stepped_motions(sim: &Simulation) -> Vec<Option<collide_core::StepMotion>> {
     sim.boundary()
         .as_any()
         .downcast_ref::<fluid_walls::SdfWalls>()
