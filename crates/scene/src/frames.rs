@@ -23,7 +23,8 @@
 use std::path::{Path, PathBuf};
 
 use ply_rs_bw::ply::{
-    Addable, ElementDef, Encoding, Ply, PropertyAccess, PropertyDef, PropertyType, ScalarType,
+    Addable, ElementDef, Encoding, Ply, PropertyAccess, PropertyAccessResult, PropertyDef, PropertyType,
+    ScalarType,
 };
 use serde::{Deserialize, Serialize};
 use sph_core::{Point, Vector};
@@ -200,13 +201,14 @@ fn write_vtk(path: &Path, index: usize, data: &FrameData) -> Result<()> {
     write_atomic(path, |w| w.write_all(&bytes).map_err(|e| io_error(path, e)))
 }
 
-/// One particle as the PLY writer reads it.
+/// One particle as the PLY writer reads it and the PLY reader
+/// ([`crate::readback::read_frame`]) fills it.
 #[derive(Clone, Copy, Default)]
-struct PlyVertex {
-    position: [f32; 3],
-    velocity: [f32; 3],
-    density: f32,
-    id: u32,
+pub(crate) struct PlyVertex {
+    pub(crate) position: [f32; 3],
+    pub(crate) velocity: [f32; 3],
+    pub(crate) density: f32,
+    pub(crate) id: u32,
 }
 
 impl PropertyAccess for PlyVertex {
@@ -230,10 +232,33 @@ impl PropertyAccess for PlyVertex {
     fn get_uint(&self, name: &str) -> Option<u32> {
         (name == "id").then_some(self.id)
     }
+
+    fn set_float(&mut self, name: &str, value: f32) -> PropertyAccessResult {
+        let slot = match name {
+            "x" => &mut self.position[0],
+            "y" => &mut self.position[1],
+            "z" => &mut self.position[2],
+            "vx" => &mut self.velocity[0],
+            "vy" => &mut self.velocity[1],
+            "vz" => &mut self.velocity[2],
+            "density" => &mut self.density,
+            _ => return PropertyAccessResult::Ignored,
+        };
+        *slot = value;
+        PropertyAccessResult::Set
+    }
+
+    fn set_uint(&mut self, name: &str, value: u32) -> PropertyAccessResult {
+        if name != "id" {
+            return PropertyAccessResult::Ignored;
+        }
+        self.id = value;
+        PropertyAccessResult::Set
+    }
 }
 
-/// The PLY vertex properties, in file order.
-const PLY_FLOATS: [&str; 7] = ["x", "y", "z", "vx", "vy", "vz", "density"];
+/// The PLY vertex properties besides `id` (a `uint`), all `float`, in file order.
+pub(crate) const PLY_FLOATS: [&str; 7] = ["x", "y", "z", "vx", "vy", "vz", "density"];
 
 fn write_ply(path: &Path, data: &FrameData) -> Result<()> {
     let mut ply = Ply::<PlyVertex>::new();

@@ -33,6 +33,7 @@ pub mod mode;
 pub mod motion;
 pub mod probe;
 pub mod ranges;
+pub mod readback;
 pub mod run;
 pub mod solver;
 pub mod spec;
