@@ -31,6 +31,7 @@ pub mod leaks;
 pub mod locate;
 pub mod mode;
 pub mod motion;
+pub mod preview;
 pub mod probe;
 pub mod ranges;
 pub mod readback;

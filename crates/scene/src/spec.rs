@@ -192,6 +192,15 @@ pub struct OutputDesc {
     /// Whether a checkpoint is written with every frame, for `--resume`.
     #[serde(default = "yes")]
     pub checkpoint: bool,
+    /// An animated preview of the frames that `thinwall run` draws when the run ends:
+    /// `true`, or an object with its size, camera and whether the frames are drawn too
+    /// (see [`crate::preview`]); none when absent or `false`.
+    #[serde(
+        default,
+        deserialize_with = "crate::preview::deserialize",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub preview: Option<crate::preview::PreviewDesc>,
 }
 
 impl Default for OutputDesc {
@@ -200,6 +209,7 @@ impl Default for OutputDesc {
             frame_rate: default_frame_rate(),
             formats: default_formats(),
             checkpoint: true,
+            preview: None,
         }
     }
 }
