@@ -56,10 +56,11 @@ fn local_dependencies(manifest: &str, local: &[&str]) -> Vec<String> {
 
 /// Every crate depends only on crates of a lower layer: the two bottom crates on none of
 /// ours, the collision modes, the rigid body and the fluid's walls on the contract below
-/// them, `scene` on those, the studies on `scene`, the tool on the studies.
+/// them, `scene` on those, the studies and the pictures of runs on `scene`, the tool on
+/// both.
 #[test]
 fn crates_depend_only_downwards() {
-    let layers: [(&str, u32); 10] = [
+    let layers: [(&str, u32); 11] = [
         ("sdf-grid", 0),
         ("sph-core", 0),
         ("collide-core", 1),
@@ -69,6 +70,7 @@ fn crates_depend_only_downwards() {
         ("fluid-walls", 3),
         ("scene", 4),
         ("harness", 5),
+        ("render", 5),
         ("thinwall", 6),
     ];
     let names: Vec<&str> = layers.iter().map(|(n, _)| *n).collect();
