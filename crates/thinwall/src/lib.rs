@@ -16,6 +16,7 @@ use anyhow::{Context, bail};
 use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 use harness::study::{self, StudyEntry, StudyEnv};
+use render::{CameraSpec, RenderOptions};
 use scene::{Mode, probe};
 
 /// Particle fluids against thin walls stored as signed distance fields.
@@ -67,6 +68,38 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Draws a run's frames as PNG images (`frame_NNNN.png`) and an animated preview
+    /// (`preview.gif`), in `DIR/render` unless `--out` says otherwise.
+    Render {
+        /// The run directory, as `thinwall run --out DIR` wrote it.
+        dir: PathBuf,
+        /// The camera: `key=value` items joined by `:`, from `azimuth` and `elevation`
+        /// (degrees), `distance` (m), `target`, `eye` and `up` (`x,y,z`) and `fov`
+        /// (vertical, degrees); what is left out is framed from the scene's domain. For
+        /// example `azimuth=30:elevation=20` (the default) or `eye=2,1.5,2:target=0,0.3,0`.
+        #[arg(long, value_parser = camera_spec)]
+        camera: Option<CameraSpec>,
+        /// The frame images' size, `WIDTHxHEIGHT` pixels.
+        #[arg(long, default_value = "800x600", value_parser = image_size)]
+        size: (u32, u32),
+        /// The preview's size, `WIDTHxHEIGHT` pixels.
+        #[arg(long, default_value = "400x300", value_parser = image_size)]
+        preview_size: (u32, u32),
+        /// Output directory; `DIR/render` by default.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only the preview, no frame images.
+        #[arg(long)]
+        preview_only: bool,
+        /// The speed drawn in the colour map's last colour, m/s; by default the largest
+        /// of the frames' 99th-percentile speeds.
+        #[arg(long)]
+        max_speed: Option<f64>,
+        /// The directory the scene's mesh paths are relative to; by default the one the
+        /// run recorded in its checkpoint.
+        #[arg(long)]
+        scene_dir: Option<PathBuf>,
+    },
     /// Runs a study and writes its results (`STEM.json`, `STEM.md` and its plots or
     /// tables); `--list` names every study.
     Study {
@@ -87,6 +120,25 @@ enum Command {
         #[arg(long, conflicts_with = "name")]
         list: bool,
     },
+}
+
+fn camera_spec(text: &str) -> Result<CameraSpec, String> {
+    text.parse().map_err(|e: render::RenderError| e.to_string())
+}
+
+fn image_size(text: &str) -> Result<(u32, u32), String> {
+    let parsed = text
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
+    match parsed {
+        Some((w, h)) if render::SIDE_RANGE.contains(&w) && render::SIDE_RANGE.contains(&h) => Ok((w, h)),
+        Some((w, h)) => Err(format!(
+            "{w} x {h} pixels: each side must be from {} to {}",
+            render::SIDE_RANGE.start(),
+            render::SIDE_RANGE.end()
+        )),
+        None => Err(format!("`{text}` is not `WIDTHxHEIGHT`, e.g. 800x600")),
+    }
 }
 
 fn study_name(name: &str) -> Result<&'static StudyEntry, String> {
@@ -167,8 +219,11 @@ where
                 ));
                 scene::run::Flow::Continue
             };
-            let (summary, dir) = match resume {
-                Some(dir) => (scene::run::resume(&dir, &mut observe), dir),
+            let (summary, dir, preview) = match resume {
+                Some(dir) => {
+                    let preview = resumed_preview(&dir)?;
+                    (scene::run::resume(&dir, &mut observe), dir, preview)
+                }
                 None => {
                     let loaded = match &scene {
                         Some(path) => scene::spec::LoadedScene::load(path)?,
@@ -178,13 +233,47 @@ where
                             std::path::Path::new("."),
                         )?,
                     };
+                    // A bad camera is refused before the run, not after it.
+                    let preview = preview_options(&loaded.scene, &loaded.source)?
+                        .map(|o| o.with_scene_dir(loaded.base.clone()));
                     let options = scene::run::RunOptions { overwrite };
-                    (scene::run::run(&loaded, &out, options, &mut observe), out)
+                    (
+                        scene::run::run(&loaded, &out, options, &mut observe),
+                        out,
+                        preview,
+                    )
                 }
             };
             bar.finish_and_clear();
             let summary = summary.with_context(|| format!("run in {}", dir.display()))?;
             eprintln!("{}", summary_line(&summary, &dir));
+            if let Some(options) = preview {
+                let report = render::render_run(&dir, &options)
+                    .with_context(|| format!("preview of the run in {}", dir.display()))?;
+                eprintln!("{}", render_line(&report));
+            }
+        }
+        Command::Render {
+            dir,
+            camera,
+            size,
+            preview_size,
+            out,
+            preview_only,
+            max_speed,
+            scene_dir,
+        } => {
+            let mut options = RenderOptions::default()
+                .with_camera(camera.unwrap_or_default())
+                .with_size(size.0, size.1)
+                .with_preview_size(preview_size.0, preview_size.1)
+                .with_frames(!preview_only);
+            options.out = out;
+            options.max_speed = max_speed;
+            options.scene_dir = scene_dir;
+            let report =
+                render::render_run(&dir, &options).with_context(|| format!("render of {}", dir.display()))?;
+            eprintln!("{}", render_line(&report));
         }
         Command::Study {
             name,
@@ -240,6 +329,57 @@ fn summary_line(summary: &scene::run::Summary, dir: &std::path::Path) -> String 
             .join(", "),
         summary.frames,
         dir.display()
+    )
+}
+
+/// What a scene's `output.preview` asks of the renderer, `None` for no preview; a camera
+/// that does not parse is refused naming the scene file and the field.
+fn preview_options(scene: &scene::Scene, source: &std::path::Path) -> anyhow::Result<Option<RenderOptions>> {
+    let Some(desc) = &scene.output.preview else {
+        return Ok(None);
+    };
+    let defaults = RenderOptions::default();
+    let camera = match &desc.camera {
+        Some(text) => text
+            .parse()
+            .with_context(|| format!("{}: field `output.preview.camera`", source.display()))?,
+        None => CameraSpec::default(),
+    };
+    let (w, h) = desc.size.map_or(defaults.preview_size, |s| (s.width, s.height));
+    Ok(Some(
+        defaults
+            .with_camera(camera)
+            .with_preview_size(w, h)
+            .with_frames(desc.frames),
+    ))
+}
+
+/// The preview a resumed run's scene (its copy in `dir`) asks for.
+fn resumed_preview(dir: &std::path::Path) -> anyhow::Result<Option<RenderOptions>> {
+    let path = dir.join(scene::run::SCENE_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{}", path.display()))?;
+    let scene: scene::Scene = scene::body::parse_json(&text, &path)?;
+    preview_options(&scene, &path)
+}
+
+/// The line `thinwall render` (and a run with a preview) ends with.
+fn render_line(report: &render::RenderReport) -> String {
+    let preview = match &report.preview {
+        Some(p) => format!(
+            ", a preview of {} frames ({:.0} KB) in {}",
+            report.preview_frames,
+            report.preview_bytes as f64 / 1024.0,
+            p.display()
+        ),
+        None => String::new(),
+    };
+    let images = match report.images.first().and_then(|p| p.parent()) {
+        Some(dir) => format!("{} frame images in {}", report.images.len(), dir.display()),
+        None => "no frame images".to_string(),
+    };
+    format!(
+        "drew {} frames in {:.1} s (speeds 0 to {:.2} m/s): {images}{preview}",
+        report.frames, report.seconds, report.max_speed
     )
 }
 
