@@ -6,6 +6,7 @@ mod committed;
 mod coupling;
 mod interrupted;
 mod parsers;
+mod render;
 mod scenes;
 mod sdf_grid;
 mod sph_core;
