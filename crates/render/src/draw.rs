@@ -7,14 +7,18 @@
 //! * A body's triangles are shaded by the angle between their normal and the light
 //!   (two-sided). A solid shows the faces turned to the camera; a container shows the
 //!   faces turned away, so its near walls are left out and what it holds shows; a shell
-//!   shows both, half transparent, so fluid behind or below it still shows.
+//!   shows both, each a third opaque, so fluid behind or below it still shows. Only the
+//!   pieces inside the scene's domain are drawn.
 //! * Painting far to near is exact for discs; a large triangle is split until its edges
 //!   are at most [`SPLIT`] of the bounds' diagonal, so that its pieces sort among the
-//!   particles around them.
+//!   particles around them. A piece sorts at the depth of its farthest corner: a
+//!   particle resting on a surface lies in front of the surface where the two overlap in
+//!   the image, and would be painted over by the near half of a piece sorted by its
+//!   centre.
 
 use scene::readback::Frame;
 use sdf_grid::Side;
-use sdf_grid::math::{Point, Real, Vector};
+use sdf_grid::math::{Aabb, Point, Real, Vector};
 use tiny_skia::{
     Color, FillRule, GradientStop, Paint, PathBuilder, Pixmap, RadialGradient, Shader, SpreadMode, Transform,
 };
@@ -29,6 +33,9 @@ use crate::text;
 pub const BACKGROUND: [u8; 3] = [0xf4, 0xf4, 0xf2];
 /// A body's colour before shading, sRGB: a grey, so particles stand apart by hue.
 pub const BODY: [u8; 3] = [0x8c, 0x96, 0xa0];
+/// A shell's colour before shading, sRGB: a darker grey than [`BODY`], so that a thin
+/// wall stands apart from the solid behind it.
+pub const SHELL: [u8; 3] = [0x4c, 0x56, 0x66];
 /// The longest edge of a drawn triangle piece, as a fraction of the bounds' diagonal.
 pub const SPLIT: Real = 1.0 / 40.0;
 /// How many times a triangle is split in four at most.
@@ -60,12 +67,14 @@ pub(crate) fn draw(view: &RunView, index: usize, frame: &Frame, look: &Look) -> 
     pixmap.fill(Color::from_rgba8(r, g, b, 255));
 
     let mut shapes: Vec<(Real, Shape)> = Vec::with_capacity(frame.len());
-    let diagonal = view.bounds().extents().norm();
+    let domain = view.bounds();
+    let diagonal = domain.extents().norm();
     let light = light(cam);
     for (k, body) in view.bodies.iter().enumerate() {
         let pose = view.pose(k, index)?;
         let alpha = match body.side {
-            Side::Shell => 140,
+            // Both faces of a shell are drawn, one over the other where it is flat.
+            Side::Shell => 100,
             Side::Solid => 235,
             Side::Inverted => 200,
         };
@@ -93,13 +102,20 @@ pub(crate) fn draw(view: &RunView, index: usize, frame: &Frame, look: &Look) -> 
                 continue;
             }
             let shade = 0.45 + 0.55 * normal.dot(&light).abs();
+            let base = if body.side == Side::Shell { SHELL } else { BODY };
             let rgba = {
-                let [r, g, b] = BODY.map(|c| (c as Real * shade).round() as u8);
+                let [r, g, b] = base.map(|c| (c as Real * shade).round() as u8);
                 [r, g, b, alpha]
             };
-            split(&corners, SPLIT * diagonal, MAX_SPLITS, &mut |piece| {
-                push_triangle(cam, piece, rgba, &mut shapes);
-            });
+            // What lies outside the domain is cut away: a basin's walls that rise past
+            // the domain's top end there, open, as the fluid sees them.
+            let kept = clip_to_box(&corners, &domain);
+            for k in 2..kept.len() {
+                let piece = [kept[0], kept[k - 1], kept[k]];
+                split(&piece, SPLIT * diagonal, MAX_SPLITS, &mut |piece| {
+                    push_triangle(cam, piece, rgba, &mut shapes);
+                });
+            }
         }
     }
     let radius = 0.5 * view.spacing();
@@ -133,6 +149,34 @@ pub(crate) fn draw(view: &RunView, index: usize, frame: &Frame, look: &Look) -> 
     Ok(pixmap)
 }
 
+/// The part of triangle `corners` inside `bounds`, a convex polygon (empty when none is),
+/// cut plane by plane (Sutherland and Hodgman).
+fn clip_to_box(corners: &[Point; 3], bounds: &Aabb) -> Vec<Point> {
+    let mut polygon = corners.to_vec();
+    for axis in 0..3 {
+        for (limit, below) in [(bounds.min[axis], false), (bounds.max[axis], true)] {
+            if polygon.is_empty() {
+                return polygon;
+            }
+            // How far inside the plane a point is: positive inside.
+            let inside = |p: &Point| if below { limit - p[axis] } else { p[axis] - limit };
+            let mut cut = Vec::with_capacity(polygon.len() + 1);
+            for (i, a) in polygon.iter().enumerate() {
+                let b = &polygon[(i + 1) % polygon.len()];
+                let (da, db) = (inside(a), inside(b));
+                if da >= 0.0 {
+                    cut.push(*a);
+                }
+                if (da >= 0.0) != (db >= 0.0) {
+                    cut.push(a + (b - a) * (da / (da - db)));
+                }
+            }
+            polygon = cut;
+        }
+    }
+    polygon
+}
+
 /// Calls `emit` with `corners` split in four (at the edges' midpoints) until every edge
 /// is at most `longest`, or `splits` times.
 fn split(corners: &[Point; 3], longest: Real, splits: u32, emit: &mut impl FnMut(&[Point; 3])) {
@@ -158,7 +202,7 @@ fn push_triangle(cam: &Camera, corners: &[Point; 3], rgba: [u8; 4], shapes: &mut
             return;
         };
         *slot = (q.x as f32, q.y as f32);
-        depth += q.depth / 3.0;
+        depth = q.depth.max(depth);
     }
     let (w, h) = (cam.width as f32, cam.height as f32);
     let outside = points.iter().all(|p| p.0 < 0.0)
@@ -273,6 +317,36 @@ mod tests {
     }
 
     #[test]
+    fn clipping_keeps_what_lies_inside_the_box() {
+        let unit = Aabb::new(Point::origin(), Point::new(1.0, 1.0, 1.0));
+        let area = |p: &[Point]| {
+            (2..p.len())
+                .map(|k| 0.5 * (p[k - 1] - p[0]).cross(&(p[k] - p[0])).norm())
+                .sum::<Real>()
+        };
+        // Inside: kept whole.
+        let inside = [
+            Point::new(0.1, 0.1, 0.5),
+            Point::new(0.9, 0.1, 0.5),
+            Point::new(0.1, 0.9, 0.5),
+        ];
+        assert_eq!(clip_to_box(&inside, &unit), inside.to_vec());
+        // Half past the top (y = 1): a quadrilateral of the lower part.
+        let tall = [
+            Point::new(0.0, 0.0, 0.5),
+            Point::new(1.0, 0.0, 0.5),
+            Point::new(0.0, 2.0, 0.5),
+        ];
+        let cut = clip_to_box(&tall, &unit);
+        assert_eq!(cut.len(), 4);
+        assert!(cut.iter().all(|p| p.y <= 1.0 + 1e-12));
+        assert!((area(&cut) - 0.75).abs() < 1e-12, "{}", area(&cut));
+        // Outside: nothing.
+        let away = tall.map(|p| p + Vector::new(0.0, 0.0, 3.0));
+        assert!(clip_to_box(&away, &unit).is_empty());
+    }
+
+    #[test]
     fn tones_darken_and_lighten() {
         let c = tone([200, 100, 0], 0.5);
         assert!((c.red() - 100.0 / 255.0).abs() < 1e-6 && c.blue() == 0.0);
@@ -283,7 +357,7 @@ mod tests {
     #[test]
     fn the_light_comes_from_the_upper_left_in_front() {
         let spec = crate::camera::CameraSpec::default();
-        let bounds = sdf_grid::math::Aabb::new(Point::origin(), Point::new(1.0, 1.0, 1.0));
+        let bounds = Aabb::new(Point::origin(), Point::new(1.0, 1.0, 1.0));
         let cam = Camera::framed(&spec, &bounds, 100, 100).unwrap();
         let l = light(&cam);
         assert!(l.dot(&cam.up) > 0.0 && l.dot(&cam.right()) < 0.0 && l.dot(&cam.forward()) < 0.0);

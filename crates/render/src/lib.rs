@@ -40,7 +40,7 @@ mod run_dir;
 mod text;
 
 pub use camera::{Camera, CameraSpec, Projected};
-pub use draw::{BACKGROUND, BODY};
+pub use draw::{BACKGROUND, BODY, SHELL};
 pub use error::{RenderError, Result};
 
 use run_dir::RunView;
