@@ -506,7 +506,7 @@ impl LoadedScene {
             bodies.push(body);
             starts.push(start);
         }
-        check_dynamic(&bodies, &names, &fault)?;
+        crate::dynamic::check_dynamic(&bodies, &names, &fault)?;
         // Nozzles must not sit inside a solid: their particles would be born in a wall.
         for (k, e) in scene.emitters.iter().enumerate() {
             let c = e.center.point();
@@ -603,43 +603,6 @@ impl LoadedScene {
                 .map_err(|err| fault(&format!("emitters[{k}]"), err.to_string()))?;
         }
         Ok(sim)
-    }
-
-    /// The particles of a fluid block over `bounds` that lie outside every dynamic body
-    /// (at least a particle radius from its surface), and how many were left out: a
-    /// dynamic body placed in the fluid displaces it, rather than starting with the fluid
-    /// inside it to be pushed out in a pile.
-    fn block_outside_dynamic(&self, bounds: &Bounds) -> sph_core::Result<(Vec<Point>, usize)> {
-        let spacing = self.scene.spacing.0;
-        let limit = self.scene.max_particles.unwrap_or(u64::MAX);
-        let mut points = sph_core::block(bounds, spacing, limit)?;
-        let before = points.len();
-        for b in self.bodies.iter().filter(|b| b.is_dynamic()) {
-            let gb = b.grid.spec().bounds();
-            let clear = b.desc.thickness.0 + 0.5 * spacing;
-            points.retain(|p| !aabb_contains(&gb, p) || b.grid.distance(p) >= clear);
-        }
-        let removed = before - points.len();
-        Ok((points, removed))
-    }
-
-    /// How many particles of the fluid blocks the dynamic bodies displace at the start
-    /// (see [`LoadedScene::build`]); 0 without dynamic bodies.
-    ///
-    /// # Errors
-    /// [`SceneError::Invalid`] naming the block, as [`LoadedScene::build`].
-    pub fn removed_in_bodies(&self) -> Result<u64> {
-        if !self.bodies.iter().any(LoadedBody::is_dynamic) {
-            return Ok(0);
-        }
-        let mut removed = 0;
-        for (k, b) in self.scene.fluid.iter().enumerate() {
-            let (_, r) = self
-                .block_outside_dynamic(&Bounds::new(b.min.point(), b.max.point()))
-                .map_err(|e| located(&self.text, &self.source, &format!("fluid[{k}]"), e.to_string()))?;
-            removed += r as u64;
-        }
-        Ok(removed)
     }
 
     /// A leak counter over the scene's bodies, each judged against its true geometry and
@@ -768,68 +731,6 @@ fn emitter(e: &EmitterDesc) -> Emitter {
 
 /// A body's build error, placed at the body's line; the inner message keeps its own file
 /// (a mesh) and field.
-fn aabb_contains(b: &Aabb, p: &Point) -> bool {
-    (0..3).all(|a| p[a] >= b.min[a] && p[a] <= b.max[a])
-}
-
-/// Refuses what dynamic bodies cannot do yet: meet another dynamic body or a body on a
-/// prescribed motion (their contact is not resolved, so they would pass through each
-/// other), or start overlapping another body (they would be flung apart).
-fn check_dynamic(
-    bodies: &[LoadedBody],
-    names: &[String],
-    fault: &impl Fn(&str, String) -> SceneError,
-) -> Result<()> {
-    let dynamic: Vec<usize> = (0..bodies.len()).filter(|&k| bodies[k].is_dynamic()).collect();
-    let Some(&first) = dynamic.first() else {
-        return Ok(());
-    };
-    if let Some(&second) = dynamic.get(1) {
-        return Err(fault(
-            &format!("bodies[{second}].dynamic"),
-            format!(
-                "a scene holds at most one dynamic body: contact between dynamic bodies `{}` and `{}` \
-                 is not resolved, and they would pass through each other",
-                names[first], names[second]
-            ),
-        ));
-    }
-    if let Some(moving) = (0..bodies.len()).find(|&k| bodies[k].desc.motion.is_some()) {
-        return Err(fault(
-            &format!("bodies[{first}].dynamic"),
-            format!(
-                "dynamic body `{}` meets still bodies only, and `{}` moves by its \"motion\": \
-                 their contact is not resolved",
-                names[first], names[moving]
-            ),
-        ));
-    }
-    // Where the dynamic body is (its grid's nodes inside it), no other body may be.
-    let d = &bodies[first];
-    let spec = d.grid.spec();
-    let [nx, ny, nz] = spec.dims();
-    for (k, other) in bodies.iter().enumerate().filter(|(k, _)| *k != first) {
-        let gb = other.grid.spec().bounds();
-        for (i, j, l) in (0..nz).flat_map(|l| (0..ny).flat_map(move |j| (0..nx).map(move |i| (i, j, l)))) {
-            if d.grid.node_value(i, j, l) >= d.desc.thickness.0 {
-                continue;
-            }
-            let x = spec.node_position(i, j, l);
-            if aabb_contains(&gb, &x) && other.grid.distance(&x) < other.desc.thickness.0 {
-                return Err(fault(
-                    &format!("bodies[{first}].shape"),
-                    format!(
-                        "dynamic body `{}` starts overlapping body `{}` (at [{:.4}, {:.4}, {:.4}] m); \
-                         place it clear of every other body",
-                        names[first], names[k], x.x, x.y, x.z
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
 fn body_fault(fault: &impl Fn(&str, String) -> SceneError, path: &str, e: SceneError) -> SceneError {
     match e {
         SceneError::Invalid { field, message, .. } => {
