@@ -42,6 +42,11 @@ fn pipe(mode: &str) -> LoadedScene {
 #[case("block_membrane.json")]
 #[case("dam_break.json")]
 #[case("plate.json")]
+#[case("floating_box_250.json")]
+#[case("floating_box_500.json")]
+#[case("floating_box_750.json")]
+#[case("rising_sphere.json")]
+#[case("sinking_sphere.json")]
 fn shipped_scenes_load_and_build(#[case] name: &str) {
     let scene = LoadedScene::load(&scenes_dir().join(name)).unwrap();
     let sim = scene.build().unwrap();
@@ -56,7 +61,11 @@ fn shipped_scenes_load_and_build(#[case] name: &str) {
                 .product::<usize>()
         })
         .sum();
-    assert_eq!(sim.fluid().len(), blocks);
+    // A dynamic body displaces the fluid where it stands.
+    assert_eq!(
+        sim.fluid().len() as u64 + scene.removed_in_bodies().unwrap(),
+        blocks as u64
+    );
     assert!(scene.particle_estimate >= blocks as u64 && scene.particle_estimate > 0);
     assert_eq!(scene.names.len(), scene.bodies.len());
 }

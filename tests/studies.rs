@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use harness::collide_accuracy::CollideAccuracy;
 use harness::moving_accuracy::{self, MovingAccuracy, MovingAccuracyConfig};
 use harness::stability;
+use harness::studies::buoyancy::{BuoyancyStudy, Settles};
 use harness::studies::cost_accuracy::{CostAccuracyConfig, CostAccuracyStudy, LEAKS_PLOT_FILE, PLOT_FILE};
 use harness::studies::leakage::{LeakageConfig, LeakageStudy};
 use harness::studies::stability_modes::{self, ModeLimit, ModeRun, StabilityModesConfig};
@@ -403,5 +404,42 @@ fn committed_stability_modes_study_is_current() -> anyhow::Result<()> {
         read("docs/results.md")?.contains(md.trim_end()),
         "run `cargo xtask stability-modes`"
     );
+    Ok(())
+}
+
+/// The buoyancy study's quick size: the bodies move with the fluid, nothing leaks, the
+/// sphere never sinks into the floor, and where each should settle is Archimedes'.
+#[test]
+fn buoyancy_quick_moves_the_bodies_without_leaks() -> anyhow::Result<()> {
+    let out = scratch("buoyancy");
+    let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
+    cli(&[
+        "study",
+        "buoyancy",
+        "--quick",
+        "--out",
+        out_s,
+        "--scenes",
+        scenes.to_str().unwrap(),
+    ])?;
+    let study: BuoyancyStudy = serde_json::from_str(&std::fs::read_to_string(out.join("buoyancy.json"))?)?;
+    assert_eq!(study.scenes.len(), 2);
+    let (boxed, sphere) = (&study.scenes[0], &study.scenes[1]);
+    match boxed.settles {
+        Settles::Draft(d) => assert!((d - 0.06).abs() < 1e-12, "{d}"),
+        other => panic!("the half-density box floats: {other:?}"),
+    }
+    assert!((boxed.density_ratio - 0.5).abs() < 1e-12);
+    assert_eq!(sphere.settles, Settles::Floor(0.0));
+    for sc in &study.scenes {
+        for r in &sc.runs {
+            assert!(r.completed && r.leaked == 0, "{}: {r:?}", sc.file);
+            assert!(r.deepest_contact < 0.1 * sc.spacing, "{}: {r:?}", sc.file);
+            // Both were let go above the water and have gone down into it.
+            assert!(r.bottom < 0.2 && r.draft > 0.0, "{}: {r:?}", sc.file);
+        }
+    }
+    let md = std::fs::read_to_string(out.join("buoyancy.md"))?;
+    assert!(md.contains("| floating box 500 |"), "{md}");
     Ok(())
 }

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
+use crate::studies::buoyancy::{self, BuoyancyConfig, BuoyancyStudy};
 use crate::studies::cost_accuracy::{self, CostAccuracyConfig, CostAccuracyStudy};
 use crate::studies::leakage::{self, LeakageConfig, LeakageStudy};
 use crate::studies::stability_modes::{self, StabilityModesConfig, StabilityModesStudy};
@@ -136,7 +137,7 @@ const fn entry<S: Study>(
 
 /// Every study, in the order `cargo xtask studies` runs them (Table 1 and the SDF
 /// accuracy study first; `cargo xtask studies` runs those from `collide-accuracy` on).
-pub static STUDIES: [StudyEntry; 8] = [
+pub static STUDIES: [StudyEntry; 9] = [
     entry::<table1::Table1>(
         "table1",
         "table1",
@@ -166,6 +167,12 @@ pub static STUDIES: [StudyEntry; 8] = [
         "leakage",
         "docs/results.md",
         "leaks against time step per collision mode (pipe onto a membrane, cup)",
+    ),
+    entry::<BuoyancyStudy>(
+        "buoyancy",
+        "buoyancy",
+        "docs/results.md",
+        "where dynamic bodies settle against Archimedes, per step (floating boxes, spheres)",
     ),
     entry::<CostAccuracyStudy>(
         "cost-accuracy",
@@ -240,6 +247,7 @@ study!(
 );
 study!(LeakageStudy, LeakageConfig, leakage::run, plots);
 study!(CostAccuracyStudy, CostAccuracyConfig, cost_accuracy::run, plots);
+study!(BuoyancyStudy, BuoyancyConfig, buoyancy::run);
 study!(
     stability::StabilityStudy,
     stability::StabilityConfig,
@@ -291,6 +299,15 @@ quick!(
 impl StudyConfig for LeakageConfig {
     fn quick() -> Self {
         LeakageConfig::quick()
+    }
+    fn with_scenes(self, dir: &Path) -> Self {
+        self.with_scenes_dir(dir)
+    }
+}
+
+impl StudyConfig for BuoyancyConfig {
+    fn quick() -> Self {
+        BuoyancyConfig::quick()
     }
     fn with_scenes(self, dir: &Path) -> Self {
         self.with_scenes_dir(dir)

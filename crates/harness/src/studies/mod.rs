@@ -12,6 +12,7 @@
 //!
 //! `cargo xtask studies` regenerates every study into `results/` and `docs/results.md`.
 
+pub mod buoyancy;
 pub mod cost_accuracy;
 pub mod leakage;
 pub mod stability_modes;
