@@ -27,7 +27,7 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 fn all_rust_files() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for dir in ["crates", "tests", "xtask", "bench-harness"] {
+    for dir in ["crates", "tests", "xtask", "bench-harness", "python"] {
         rust_files(&root().join(dir), &mut files);
     }
     assert!(files.len() > 50, "found only {} files", files.len());
@@ -99,6 +99,15 @@ fn crates_depend_only_downwards() {
         deps.iter()
             .all(|d| ["sdf-grid", "sph-core", "collide-core", "rigid"].contains(&d.as_str())),
         "fluid-walls names no collision mode: {deps:?}"
+    );
+    // The Python package converts and calls the library crates: it never reaches the
+    // studies or the command-line tool, whose work it would then duplicate or hide.
+    let python = std::fs::read_to_string(root().join("python/Cargo.toml")).unwrap();
+    let deps = local_dependencies(&python, &names);
+    assert!(
+        deps.iter()
+            .all(|d| ["sdf-grid", "sph-core", "collide-core", "scene"].contains(&d.as_str())),
+        "the Python package depends only on library crates: {deps:?}"
     );
     let rigid = std::fs::read_to_string(root().join("crates/rigid/Cargo.toml")).unwrap();
     let deps = local_dependencies(&rigid, &names);
@@ -182,6 +191,8 @@ fn the_architecture_doc_names_real_paths() {
             "bench-harness/",
             "scenes/",
             "results/",
+            "python/",
+            "examples/",
         ];
         let is_path = top.iter().any(|t| quoted.starts_with(t)) && !quoted.contains(' ');
         if i % 2 == 0 || !is_path {
