@@ -4,7 +4,7 @@
 //! Nothing here computes physics or geometry: every function checks and converts its
 //! arguments (numpy arrays, dicts, paths), calls `sdf-grid` or `scene` through their
 //! public APIs with the GIL released for any work that scales with the input, and
-//! converts the answer back. Errors become the Python exceptions of [`errors`], which
+//! converts the answer back. Errors become the Python exceptions of `errors`, which
 //! carry the file, line and field of the library's error; a panic never crosses into
 //! Python (PyO3 would turn one into `PanicException`, and none is expected: bad input is
 //! refused before it reaches the libraries' documented panics).
@@ -15,6 +15,7 @@ mod arrays;
 mod body;
 mod errors;
 mod grid;
+mod scene;
 
 /// The module: its classes, functions and exceptions.
 #[pymodule]
@@ -22,6 +23,8 @@ fn _thinwall(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<grid::Grid>()?;
     m.add_class::<body::Body>()?;
+    m.add_class::<scene::Scene>()?;
+    m.add_class::<scene::Simulation>()?;
     m.add_function(wrap_pyfunction!(grid::mesh_sdf, m)?)?;
     m.add_function(wrap_pyfunction!(grid::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(grid::icosphere, m)?)?;

@@ -3,6 +3,8 @@ file, line and field as attributes; nothing panics across the boundary."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -27,6 +29,20 @@ def test_a_bad_body_file_gives_the_command_lines_message(tmp_path, cli):
     assert done.returncode != 0 and str(e) in done.stderr, done.stderr
 
 
+def test_a_bad_scene_file_gives_the_command_lines_message(tmp_path, cli):
+    bad = tmp_path / "scene.json"
+    bad.write_text(json.dumps({"spacing": 0.05, "duration": 0.1, "time_step": {"fixed": 0.01},
+                               "domain": {"min": [0, 0, 0], "max": [1, 1, 1]},
+                               "fluid": [{"min": [0.1, 0.1, 0.1], "max": [0.3, 0.3, 0.3]}],
+                               "colision": "predictive"}, indent=2))
+    with pytest.raises(thinwall.InputError) as caught:
+        thinwall.Scene.load(bad)
+    e = caught.value
+    assert e.file == str(bad) and e.line is not None and "colision" in str(e)
+    done = run_cli(cli, "run", str(bad), "--out", str(tmp_path / "out"), "--quiet", check=False)
+    assert done.returncode != 0 and str(e) in done.stderr, done.stderr
+
+
 def test_a_dict_names_its_field():
     with pytest.raises(thinwall.InputError) as caught:
         thinwall.Body.from_dict({"shape": {"kind": "sphere", "center": [0, 0, 0]}, "cell_size": 0.05})
@@ -45,6 +61,8 @@ def test_a_missing_file_is_a_file_error(tmp_path):
     with pytest.raises(thinwall.InputError, match="unknown mesh format"):
         (tmp_path / "mesh.ply").write_text("ply\n")
         thinwall.load_mesh(tmp_path / "mesh.ply")
+    with pytest.raises(thinwall.FileError):
+        thinwall.read_summary(tmp_path)
 
 
 @pytest.mark.parametrize(

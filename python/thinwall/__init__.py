@@ -8,14 +8,18 @@ seconds, velocities in m/s, densities in kg/m^3. Arrays of points are float64 ``
   :class:`Grid` with its queries and binary cache.
 - Bodies and one collision step: :func:`load_body`, :meth:`Body.from_dict`,
   :func:`collide` (the step of ``thinwall collide``, bitwise).
+- Scenes: :meth:`Scene.load`, :meth:`Scene.from_dict`, :meth:`Scene.run` (the run of
+  ``thinwall run``), :meth:`Scene.simulate` to step one from Python, and
+  :func:`read_summary` for a run directory's ``summary.json``.
 
 Bad input raises :class:`InputError` (a ``ValueError``) with the message, file, line and
 field the command line reports; files that cannot be read or written raise
-:class:`FileError` (an ``OSError``).
+:class:`FileError` (an ``OSError``); a run that blows up raises :class:`SimulationError`.
 """
 
 from __future__ import annotations
 
+import json
 import os
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
@@ -24,7 +28,9 @@ from ._thinwall import (
     FileError,
     Grid,
     InputError,
+    Scene,
     SimulationError,
+    Simulation,
     __version__,
     collide,
     icosphere,
@@ -38,6 +44,8 @@ __all__ = [
     "FileError",
     "Grid",
     "InputError",
+    "Scene",
+    "Simulation",
     "SimulationError",
     "__version__",
     "collide",
@@ -46,6 +54,7 @@ __all__ = [
     "load_mesh",
     "mesh_file_sdf",
     "mesh_sdf",
+    "read_summary",
     "shape_sdf",
 ]
 
@@ -104,3 +113,15 @@ def mesh_file_sdf(
     desc.update(_body_keys(cell_size, domain, shell, max_distance))
     return Body.from_dict(desc).grid
 
+
+def read_summary(run_dir: PathLike) -> Dict[str, Any]:
+    """The ``summary.json`` of a run directory, as a dict (see the README's Scenes
+    section for its fields; times in seconds)."""
+    path = os.path.join(os.fspath(run_dir), "summary.json")
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except FileNotFoundError as e:
+        raise FileError(f"{path}: no summary (not a run directory, or a run still going)") from e
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}:{e.lineno}:{e.colno}: {e.msg}") from e

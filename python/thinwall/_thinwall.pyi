@@ -6,7 +6,7 @@ numpy converts to one is accepted.
 """
 
 from os import PathLike
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -106,6 +106,65 @@ class Body:
     @property
     def description(self) -> Dict[str, Any]:
         """The description with its defaults filled in."""
+
+class Simulation:
+    """A scene stepped from Python (``Scene.simulate()``); nothing is written to disk."""
+
+    def step(self) -> Dict[str, Any]:
+        """One step; its report (``time``, ``dt`` in s, ``particles``, ``cfl``, ...)."""
+    def run_until(self, time: Optional[float] = None) -> int:
+        """Steps until ``time`` (s; default the duration); returns the steps taken."""
+    @property
+    def time(self) -> float:
+        """Simulated time, seconds."""
+    @property
+    def duration(self) -> float:
+        """The scene's duration, seconds."""
+    @property
+    def steps(self) -> int: ...
+    @property
+    def done(self) -> bool: ...
+    @property
+    def positions(self) -> _F64:
+        """``(n, 3)``, metres (a new array)."""
+    @property
+    def velocities(self) -> _F64:
+        """``(n, 3)``, m/s (a new array)."""
+    @property
+    def densities(self) -> _F64:
+        """``(n,)``, kg/m^3, measured where the particles stand."""
+    @property
+    def ids(self) -> npt.NDArray[np.uint32]:
+        """``(n,)`` stable particle ids."""
+    @property
+    def leaked(self) -> Dict[str, int]:
+        """Particles leaked through each body so far."""
+    def __len__(self) -> int: ...
+
+class Scene:
+    """A checked scene: fluid, bodies, solver, time stepping and output."""
+
+    @staticmethod
+    def load(path: _Path) -> Scene: ...
+    @staticmethod
+    def from_dict(scene: Dict[str, Any], base: Optional[_Path] = None) -> Scene: ...
+    @property
+    def title(self) -> str: ...
+    @property
+    def duration(self) -> float:
+        """Seconds."""
+    @property
+    def text(self) -> str:
+        """The scene as JSON text."""
+    def run(
+        self,
+        out: _Path,
+        overwrite: bool = False,
+        progress: Union[None, bool, Callable[[Dict[str, Any]], Optional[bool]]] = None,
+    ) -> Dict[str, Any]:
+        """Runs into ``out`` as ``thinwall run`` does; returns ``summary.json``'s dict."""
+    def simulate(self) -> Simulation:
+        """Starts the scene for stepping from Python, as ``run`` starts it."""
 
 def mesh_sdf(
     vertices: _Rows,
