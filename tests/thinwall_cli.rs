@@ -385,6 +385,7 @@ fn studies_run_by_name_from_one_list() -> anyhow::Result<()> {
             "collide-accuracy",
             "moving-accuracy",
             "leakage",
+            "buoyancy",
             "cost-accuracy",
             "stability",
             "stability-modes"

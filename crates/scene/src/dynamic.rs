@@ -258,3 +258,14 @@ pub(crate) fn check_dynamic(
     }
     Ok(())
 }
+
+/// The motion over the last step of each dynamic wall of `sim` (`None` for other walls),
+/// for [`crate::leaks::LeakCounter::record_stepped`]: a dynamic body moves by no
+/// trajectory, so each step is judged where the body went over it.
+pub fn stepped_motions(sim: &sph_core::Simulation) -> Vec<Option<collide_core::StepMotion>> {
+    sim.boundary()
+        .as_any()
+        .downcast_ref::<fluid_walls::SdfWalls>()
+        .map(|w| w.last_step_motions().to_vec())
+        .unwrap_or_default()
+}

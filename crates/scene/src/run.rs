@@ -178,17 +178,6 @@ fn dynamic_poses(sim: &Simulation, moving: &[Moving], frame: usize) -> Vec<BodyP
         .collect()
 }
 
-/// The motion over the last step of each dynamic wall of `sim` (`None` for other walls),
-/// for [`crate::leaks::LeakCounter::record_stepped`]: a dynamic body moves by no
-/// trajectory, so each step is judged where the body went over it.
-pub fn stepped_motions(sim: &Simulation) -> Vec<Option<collide_core::StepMotion>> {
-    sim.boundary()
-        .as_any()
-        .downcast_ref::<fluid_walls::SdfWalls>()
-        .map(|w| w.last_step_motions().to_vec())
-        .unwrap_or_default()
-}
-
 /// Writes each moving body's surface, in its own frame, as `body_NAME.obj` and
 /// `body_NAME.vtk`.
 fn write_surfaces(out: &Path, scene: &LoadedScene, moving: &[Moving]) -> Result<()> {
@@ -617,7 +606,7 @@ impl Runner<'_> {
             t.timings.add(&r.timings);
             if let Some(start) = self.sim.motion_start() {
                 let f = self.sim.fluid();
-                let motions = stepped_motions(&self.sim);
+                let motions = crate::dynamic::stepped_motions(&self.sim);
                 self.counter
                     .record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
             }

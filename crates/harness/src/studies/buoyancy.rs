@@ -443,7 +443,7 @@ fn run_once(scene: &LoadedScene, setup: &Setup, dt: Real, window: Real) -> Resul
         };
         if let Some(start) = sim.motion_start() {
             let f = sim.fluid();
-            let motions = scene::run::stepped_motions(&sim);
+            let motions = scene::dynamic::stepped_motions(&sim);
             counter.record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
         }
         if sim.time() < duration - window - 1e-9 {

@@ -137,7 +137,7 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
         max_cfl = max_cfl.max(r.cfl);
         if let Some(start) = sim.motion_start() {
             let f = sim.fluid();
-            let motions = scene::run::stepped_motions(&sim);
+            let motions = scene::dynamic::stepped_motions(&sim);
             counter.record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
         }
         if let Some(p) = probe {
