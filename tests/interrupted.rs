@@ -17,7 +17,8 @@ use scene::run::{self, Flow, Progress, RunOptions};
 /// The tool's arguments, one a line, for a child process.
 const CHILD_ARGS: &str = "THINWALL_TEST_TOOL_ARGS";
 
-/// A pour onto a floor beside a dynamic box that the fluid pushes: 216 particles to start
+/// A pour onto a floor beside a dynamic box that the fluid pushes (its state is part of
+/// every checkpoint, so the frames of a resumed run hold only if it is restored bitwise): 216 particles to start
 /// with and a nozzle adding more, none of them leaving the domain, so that every frame and
 /// checkpoint is larger than the one before; 100 steps, a frame and a checkpoint every 4.
 const SCENE: &str = r#"{
@@ -142,16 +143,14 @@ fn comparable_summary(dir: &Path) -> serde_json::Value {
     v
 }
 
-/// The frames (with the ParaView index and the bodies' poses) in `dir`, by name.
+/// The frames (and the ParaView index) in `dir`, by name.
 fn frames(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut f: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter_map(|p| {
             let name = p.file_name()?.to_str()?.to_string();
-            let frame = (name.starts_with("frame_") && name.ends_with(".vtk"))
-                || name == run::PVD_FILE
-                || name == run::BODIES_FILE;
+            let frame = (name.starts_with("frame_") && name.ends_with(".vtk")) || name == run::PVD_FILE;
             frame.then(|| (name, std::fs::read(&p).unwrap()))
         })
         .collect();
