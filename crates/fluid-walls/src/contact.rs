@@ -259,6 +259,7 @@ mod tests {
 
     use super::*;
     use crate::{SdfWalls, Wall};
+    use rigid::STATE_LEN;
 
     fn grid(shape: &Shape, min: [Real; 3], max: [Real; 3], h: Real) -> SdfGrid {
         let spec = GridSpec::covering(&Aabb::new(Point::from(min), Point::from(max)), h).unwrap();
@@ -380,5 +381,58 @@ mod tests {
         // The walls took what stopped the body: the floor holds its weight.
         let floor = walls.taken()[0].impulse.y;
         assert!(floor < 0.0, "{floor}");
+    }
+
+    /// A body saved after the pass in which particles struck it, and before the step that
+    /// takes their impulse, goes on as the body that was never saved.
+    #[test]
+    fn a_body_saved_with_impulses_pending_resumes_bitwise() {
+        let build = || {
+            let mut walls = floor_and_side(0.2);
+            let sphere = Shape::Sphere {
+                center: Point::new(0.0, 0.3, 0.0),
+                radius: 0.1,
+            };
+            walls.push(dynamic(sphere, Vector::zeros(), Vector::zeros(), Vector::zeros()));
+            SdfWalls::new(walls, Box::new(Predictive::variant(Variant::Exact))).unwrap()
+        };
+        let step = |walls: &mut SdfWalls, s: usize, p: &mut [Point], v: &mut [Vector]| {
+            let dt = 0.005;
+            walls.set_time(s as Real * dt).unwrap();
+            walls
+                .push(&sph_core::FluidPush {
+                    loads: &[],
+                    dt,
+                    gravity: Vector::new(0.0, -9.81, 0.0),
+                    particle_mass: 1e-3,
+                })
+                .unwrap();
+            walls.advance(p, v, dt).unwrap();
+        };
+        // A rain falling onto the sphere from just above it.
+        let mut p: Vec<Point> = (0..25)
+            .map(|i| Point::new(0.02 * (i % 5) as Real - 0.04, 0.42, 0.02 * (i / 5) as Real - 0.04))
+            .collect();
+        let mut v = vec![Vector::new(0.0, -3.0, 0.0); p.len()];
+        let mut straight = build();
+        for s in 0..2 {
+            step(&mut straight, s, &mut p, &mut v);
+        }
+        let pending = straight.bodies().flatten().next().unwrap().loads().impulse;
+        assert!(pending.y < 0.0, "the rain's impulse waits on the body: {pending}");
+        let mut resumed = build();
+        resumed.set_state(&straight.state()).unwrap();
+        let (mut q, mut u) = (p.clone(), v.clone());
+        for s in 2..12 {
+            step(&mut straight, s, &mut p, &mut v);
+            step(&mut resumed, s, &mut q, &mut u);
+        }
+        assert_eq!(straight.state(), resumed.state());
+        assert_eq!((p, v), (q, u));
+        // A saved state of the wrong length, or with a load that is not finite, is refused.
+        let mut state = straight.state();
+        assert!(resumed.set_state(&state[1..]).is_err());
+        state[STATE_LEN] = Real::NAN;
+        assert!(resumed.set_state(&state).is_err());
     }
 }

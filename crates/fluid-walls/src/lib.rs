@@ -22,7 +22,11 @@ use collide_core::{
     Body, CollisionMode, Particles, PassOptions, PassReport, Pose, StepContext, StepMotion, Trajectory,
     map_chunks, resolve_one, validate_time_step,
 };
-use rigid::{RigidBody, STATE_LEN};
+use rigid::{Loads, RigidBody, STATE_LEN};
+
+/// Numbers a dynamic body adds to the walls' state: its own [`STATE_LEN`] and the 12 of
+/// the loads gathered on it since its last step.
+const BODY_STATE_LEN: usize = STATE_LEN + 12;
 use sdf_grid::SdfGrid;
 use sdf_grid::math::{Point, Real, Vector};
 use sph_core::{Boundary, BoundaryError, BoundaryReport, FluidPush, WallLoad, WallSample};
@@ -364,6 +368,11 @@ impl Boundary for SdfWalls {
         let mut state = Vec::new();
         for b in self.walls.iter().filter_map(|w| w.dynamic.as_ref()) {
             state.extend_from_slice(&b.state());
+            // The collision pass's impulses wait on the body for its next step.
+            let l = b.loads();
+            for v in [l.impulse, l.angular_impulse, l.force, l.torque] {
+                state.extend(v.iter());
+            }
         }
         for t in &self.taken {
             state.extend(t.impulse.iter().chain(t.moment.iter()));
@@ -377,11 +386,11 @@ impl Boundary for SdfWalls {
         if bodies == 0 && state.is_empty() {
             return Ok(());
         }
-        let expected = bodies * STATE_LEN + 6 * self.walls.len() + 1;
+        let expected = bodies * BODY_STATE_LEN + 6 * self.walls.len() + 1;
         if state.len() != expected {
             return Err(format!(
                 "a state of {} values for walls that hold {expected} ({bodies} dynamic bodies of \
-                 {STATE_LEN}, 6 per wall for what it took from the fluid, and the deepest contact)",
+                 {BODY_STATE_LEN} with their pending loads, 6 per wall for what it took from the fluid, and the deepest contact)",
                 state.len()
             )
             .into());
@@ -391,16 +400,24 @@ impl Boundary for SdfWalls {
         if !(deepest.is_finite() && deepest >= 0.0) {
             return Err(format!("a deepest contact of {deepest} m is not a depth").into());
         }
-        let (body_state, taken) = state.split_at(bodies * STATE_LEN);
+        let (body_state, taken) = state.split_at(bodies * BODY_STATE_LEN);
         let mut restored = Vec::with_capacity(bodies);
         for (b, s) in self
             .walls
             .iter()
             .filter_map(|w| w.dynamic.as_ref())
-            .zip(body_state.chunks_exact(STATE_LEN))
+            .zip(body_state.chunks_exact(BODY_STATE_LEN))
         {
+            let (s, l) = s.split_at(STATE_LEN);
             let mut b = b.clone();
             b.set_state(s.try_into().expect("chunks of STATE_LEN"))?;
+            let v = |i: usize| Vector::new(l[3 * i], l[3 * i + 1], l[3 * i + 2]);
+            b.set_loads(Loads {
+                impulse: v(0),
+                angular_impulse: v(1),
+                force: v(2),
+                torque: v(3),
+            })?;
             restored.push(b);
         }
         if let Some(bad) = taken.iter().find(|v| !v.is_finite()) {

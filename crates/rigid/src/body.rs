@@ -135,6 +135,24 @@ impl RigidBody {
         self.loads = Loads::default();
     }
 
+    /// Puts back loads saved from [`RigidBody::loads`], bitwise, in place of those gathered:
+    /// a body saved between the pass that gathers an impulse and the step that consumes it
+    /// is restored with that impulse still pending.
+    ///
+    /// # Errors
+    /// [`RigidError::NotFinite`] for a value that is not finite; the body is unchanged then.
+    pub fn set_loads(&mut self, loads: Loads) -> Result<()> {
+        finite("saved impulse (N s, world)", loads.impulse.as_slice())?;
+        finite(
+            "saved angular impulse (N m s, world)",
+            loads.angular_impulse.as_slice(),
+        )?;
+        finite("saved force (N, world)", loads.force.as_slice())?;
+        finite("saved torque (N m, world)", loads.torque.as_slice())?;
+        self.loads = loads;
+        Ok(())
+    }
+
     /// The map from the body as generated to the world, `X = R x + T`: the body-frame
     /// centre of mass maps to [`RigidBody::position`].
     pub fn pose(&self) -> Pose {
@@ -509,6 +527,25 @@ mod tests {
         assert!((body.loads().angular_impulse - a.cross(&j)).norm() < 1e-15);
         assert_eq!(body.loads().force, f);
         assert!((body.loads().torque - b.cross(&f)).norm() < 1e-15);
+
+        // Saved loads come back bitwise, and a step from them is the step they would give.
+        let saved = *body.loads();
+        let mut restored = body.clone();
+        restored.clear_loads();
+        let bad = Loads {
+            torque: Vector::new(0.0, Real::INFINITY, 0.0),
+            ..saved
+        };
+        assert!(matches!(
+            restored.set_loads(bad),
+            Err(RigidError::NotFinite { .. })
+        ));
+        assert_eq!(restored.loads(), &Loads::default(), "a refused load is not kept");
+        restored.set_loads(saved).unwrap();
+        body.step(1e-3, Vector::new(0.0, -9.81, 0.0)).unwrap();
+        restored.step(1e-3, Vector::new(0.0, -9.81, 0.0)).unwrap();
+        assert_eq!(body.state(), restored.state());
+
         body.clear_loads();
         assert_eq!(body.loads(), &Loads::default());
     }
