@@ -17,9 +17,11 @@ use scene::run::{self, Flow, Progress, RunOptions};
 /// The tool's arguments, one a line, for a child process.
 const CHILD_ARGS: &str = "THINWALL_TEST_TOOL_ARGS";
 
-/// A pour onto a floor: 216 particles to start with and a nozzle adding more, none of them
-/// leaving the domain, so that every frame and checkpoint is larger than the one before;
-/// 100 steps, a frame and a checkpoint every 4.
+/// A pour onto a floor beside a dynamic box that the fluid pushes (its state is part of
+/// every checkpoint, so the frames of a resumed run hold only if it is restored bitwise):
+/// 216 particles to start with and a nozzle adding more, none of them leaving the domain,
+/// so that every frame and checkpoint is larger than the one before; 100 steps, a frame
+/// and a checkpoint every 4.
 const SCENE: &str = r#"{
   "name": "pour",
   "solver": {"name": "dfsph"},
@@ -31,7 +33,9 @@ const SCENE: &str = r#"{
   "emitters": [{"center": [0, 0.45, 0], "direction": [0, -1, 0], "radius": 0.08, "speed": 1.0}],
   "bodies": [
     {"name": "floor", "shape": {"kind": "plane", "point": [0, -0.05, 0], "normal": [0, 1, 0]},
-     "cell_size": 0.04, "domain": {"min": [-1, -0.3, -1], "max": [1, 0.6, 1]}}
+     "cell_size": 0.04, "domain": {"min": [-1, -0.3, -1], "max": [1, 0.6, 1]}},
+    {"name": "crate", "shape": {"kind": "box", "min": [0.16, 0.0, -0.08], "max": [0.32, 0.08, 0.08]},
+     "cell_size": 0.02, "friction": 0.2, "dynamic": {"density": 500, "angular_velocity": [0, 1, 0]}}
   ],
   "output": {"frame_rate": 25, "formats": ["vtk"]}
 }"#;
@@ -140,14 +144,16 @@ fn comparable_summary(dir: &Path) -> serde_json::Value {
     v
 }
 
-/// The frames (and the ParaView index) in `dir`, by name.
+/// The frames (with the ParaView index and the bodies' poses) in `dir`, by name.
 fn frames(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut f: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter_map(|p| {
             let name = p.file_name()?.to_str()?.to_string();
-            let frame = (name.starts_with("frame_") && name.ends_with(".vtk")) || name == run::PVD_FILE;
+            let frame = (name.starts_with("frame_") && name.ends_with(".vtk"))
+                || name == run::PVD_FILE
+                || name == run::BODIES_FILE;
             frame.then(|| (name, std::fs::read(&p).unwrap()))
         })
         .collect();
@@ -212,6 +218,19 @@ fn a_run_killed_at_random_moments_resumes_bitwise() {
     let (status, err) = finish(tool(TEST, &["run", "--resume", path(&out), "--quiet"], None));
     assert!(status.success(), "{err}");
     assert_same_run(&out, &straight);
+    // The crate's pose at every frame, with its centre of mass: it falls onto the floor.
+    let poses: Vec<run::BodyPose> = std::fs::read_to_string(out.join(run::BODIES_FILE))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(poses.len(), 26, "one pose a frame");
+    let com = |p: &run::BodyPose| p.center_of_mass.expect("a dynamic body's centre of mass")[1];
+    let (first, last) = (com(&poses[0]), com(poses.last().unwrap()));
+    assert!(
+        (first - 0.04).abs() < 1e-12 && (last - -0.01).abs() < 2e-3,
+        "{first} to {last}"
+    );
     // A finished run resumed again is left as it was.
     let (status, err) = finish(tool(TEST, &["run", "--resume", path(&out), "--quiet"], None));
     assert!(status.success(), "{err}");
