@@ -148,6 +148,51 @@ impl RenderOptions {
         self
     }
 
+    /// The options of the preview that a scene's `output.preview` asks for, `None` when it
+    /// asks for none; `source` is the scene file, named in errors.
+    ///
+    /// # Errors
+    /// [`RenderError::Invalid`] naming the file and the field `output.preview.camera` for a
+    /// camera that does not parse.
+    pub fn for_scene(scene: &scene::Scene, source: &Path) -> Result<Option<Self>> {
+        let Some(desc) = &scene.output.preview else {
+            return Ok(None);
+        };
+        let defaults = Self::default();
+        let camera = match &desc.camera {
+            Some(text) => text.parse().map_err(|e: RenderError| {
+                RenderError::invalid(
+                    format_args!("{}: field `output.preview.camera`", source.display()),
+                    e.to_string(),
+                )
+            })?,
+            None => CameraSpec::default(),
+        };
+        let (w, h) = desc.size.map_or(defaults.preview_size, |s| (s.width, s.height));
+        Ok(Some(
+            defaults
+                .with_camera(camera)
+                .with_preview_size(w, h)
+                .with_frames(desc.frames),
+        ))
+    }
+
+    /// The options of the preview that the scene of the run directory `dir` (its copy,
+    /// [`scene::run::SCENE_FILE`]) asks for, as [`RenderOptions::for_scene`].
+    ///
+    /// # Errors
+    /// [`RenderError::Scene`] naming the copy when it cannot be read or parsed; as
+    /// [`RenderOptions::for_scene`].
+    pub fn for_run(dir: &Path) -> Result<Option<Self>> {
+        let path = dir.join(scene::run::SCENE_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|error| scene::SceneError::Io {
+            path: path.clone(),
+            error,
+        })?;
+        let scene: scene::Scene = scene::body::parse_json(&text, &path)?;
+        Self::for_scene(&scene, &path)
+    }
+
     fn check(&self) -> Result<()> {
         for (name, (w, h)) in [("size", self.size), ("preview size", self.preview_size)] {
             if !SIDE_RANGE.contains(&w) || !SIDE_RANGE.contains(&h) {

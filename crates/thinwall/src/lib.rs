@@ -221,7 +221,7 @@ where
             };
             let (summary, dir, preview) = match resume {
                 Some(dir) => {
-                    let preview = resumed_preview(&dir)?;
+                    let preview = RenderOptions::for_run(&dir)?;
                     (scene::run::resume(&dir, &mut observe), dir, preview)
                 }
                 None => {
@@ -234,7 +234,7 @@ where
                         )?,
                     };
                     // A bad camera is refused before the run, not after it.
-                    let preview = preview_options(&loaded.scene, &loaded.source)?
+                    let preview = RenderOptions::for_scene(&loaded.scene, &loaded.source)?
                         .map(|o| o.with_scene_dir(loaded.base.clone()));
                     let options = scene::run::RunOptions { overwrite };
                     (
@@ -330,36 +330,6 @@ fn summary_line(summary: &scene::run::Summary, dir: &std::path::Path) -> String 
         summary.frames,
         dir.display()
     )
-}
-
-/// What a scene's `output.preview` asks of the renderer, `None` for no preview; a camera
-/// that does not parse is refused naming the scene file and the field.
-fn preview_options(scene: &scene::Scene, source: &std::path::Path) -> anyhow::Result<Option<RenderOptions>> {
-    let Some(desc) = &scene.output.preview else {
-        return Ok(None);
-    };
-    let defaults = RenderOptions::default();
-    let camera = match &desc.camera {
-        Some(text) => text
-            .parse()
-            .with_context(|| format!("{}: field `output.preview.camera`", source.display()))?,
-        None => CameraSpec::default(),
-    };
-    let (w, h) = desc.size.map_or(defaults.preview_size, |s| (s.width, s.height));
-    Ok(Some(
-        defaults
-            .with_camera(camera)
-            .with_preview_size(w, h)
-            .with_frames(desc.frames),
-    ))
-}
-
-/// The preview a resumed run's scene (its copy in `dir`) asks for.
-fn resumed_preview(dir: &std::path::Path) -> anyhow::Result<Option<RenderOptions>> {
-    let path = dir.join(scene::run::SCENE_FILE);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("{}", path.display()))?;
-    let scene: scene::Scene = scene::body::parse_json(&text, &path)?;
-    preview_options(&scene, &path)
 }
 
 /// The line `thinwall render` (and a run with a preview) ends with.
