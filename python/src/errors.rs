@@ -155,3 +155,56 @@ pub fn sdf_to_py(input: &str, error: sdf_grid::SdfError) -> PyErr {
         error,
     })
 }
+
+/// The Python exception for an error of drawing a run.
+pub fn render_to_py(error: render::RenderError) -> PyErr {
+    use render::RenderError;
+    let text = error.to_string();
+    match error {
+        RenderError::Scene(e) => to_py(e),
+        RenderError::Invalid { input, message } => {
+            // An option is named as the argument it came from, anything else as a file.
+            let option = match input.as_str() {
+                "size" => Some("size"),
+                "preview size" => Some("preview_size"),
+                "max speed" => Some("max_speed"),
+                i if i.starts_with("camera `") => Some("camera"),
+                _ => None,
+            };
+            let place = match option {
+                Some(field) => Place {
+                    field: Some(field.to_string()),
+                    ..Place::default()
+                },
+                None => Place {
+                    file: Some(input),
+                    ..Place::default()
+                },
+            };
+            Python::attach(|py| raise::<InputError>(py, text, message, place))
+        }
+        RenderError::Io { path, error } => Python::attach(|py| {
+            raise::<FileError>(
+                py,
+                text,
+                error.to_string(),
+                Place {
+                    file: Some(path.display().to_string()),
+                    ..Place::default()
+                },
+            )
+        }),
+        RenderError::Encode { path, message } => Python::attach(|py| {
+            raise::<FileError>(
+                py,
+                text,
+                message,
+                Place {
+                    file: Some(path.display().to_string()),
+                    ..Place::default()
+                },
+            )
+        }),
+        _ => Python::attach(|py| raise::<InputError>(py, text.clone(), text, Place::default())),
+    }
+}

@@ -2,7 +2,7 @@
 //! scenes over numpy arrays, converted at the boundary and handed to the library crates.
 //!
 //! Nothing here computes physics or geometry: every function checks and converts its
-//! arguments (numpy arrays, dicts, paths), calls `sdf-grid` or `scene` through their
+//! arguments (numpy arrays, dicts, paths), calls `sdf-grid`, `scene` or `render` through their
 //! public APIs with the GIL released for any work that scales with the input, and
 //! converts the answer back. Errors become the Python exceptions of `errors`, which
 //! carry the file, line and field of the library's error; a panic never crosses into
@@ -15,6 +15,7 @@ mod arrays;
 mod body;
 mod errors;
 mod grid;
+mod run_dir;
 mod scene;
 
 /// The module: its classes, functions and exceptions.
@@ -30,6 +31,11 @@ fn _thinwall(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grid::icosphere, m)?)?;
     m.add_function(wrap_pyfunction!(body::load_body, m)?)?;
     m.add_function(wrap_pyfunction!(body::collide, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dir::read_frame, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dir::frame_files, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dir::read_poses, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dir::render_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dir::render_frame, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -9,13 +9,15 @@ use collide_core::math::Real;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
+use render::RenderOptions;
 use scene::LoadedScene;
 use scene::leaks::{LeakCounter, LeakOptions};
 use scene::run::{Flow, Progress, RunOptions};
 
 use crate::arrays::{column_out, rows_out};
 use crate::body::json_text;
-use crate::errors::{bad_argument, to_py};
+use crate::errors::{bad_argument, render_to_py, to_py};
+use crate::run_dir::render_with;
 
 /// A scene: fluid, bodies, solver, time stepping and output, checked as ``thinwall run``
 /// checks it (every fault with its file, line and field) before anything large is
@@ -91,7 +93,9 @@ impl Scene {
     /// ``steps``, ``particles``, ``frames``, ``leaked``, ``wall_seconds``) and stops the run
     /// when it returns ``False``, as a kill would (``summary.json`` says ``interrupted``).
     /// Ctrl-C stops it the same way, then raises ``KeyboardInterrupt``. The GIL is released
-    /// between steps' callbacks.
+    /// between steps' callbacks. A scene whose ``output.preview`` asks for a preview gets
+    /// it drawn into ``out/render`` after a completed run, as ``thinwall run`` draws it (a
+    /// camera there that does not parse is refused before the run).
     #[pyo3(signature = (out, overwrite = false, progress = None))]
     fn run<'py>(
         &self,
@@ -109,8 +113,11 @@ impl Scene {
             _ if callback.is_some() => indicatif::ProgressBar::hidden(),
             _ => progress_bar(),
         };
-        let mut pending: Option<PyErr> = None;
         let scene = &self.scene;
+        let preview = RenderOptions::for_scene(&scene.scene, &scene.source)
+            .map_err(render_to_py)?
+            .map(|o| o.with_scene_dir(scene.base.clone()));
+        let mut pending: Option<PyErr> = None;
         let result = py.detach(|| {
             let mut observe = |p: &Progress| {
                 bar.set_length((p.duration * 1000.0).round() as u64);
@@ -133,6 +140,9 @@ impl Scene {
         let summary = result.map_err(to_py)?;
         if let Some(e) = pending {
             return Err(e);
+        }
+        if let (Some(options), "completed") = (&preview, summary.status.as_str()) {
+            render_with(py, &out, options)?;
         }
         to_dict(py, "summary", &summary)
     }

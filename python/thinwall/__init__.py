@@ -11,6 +11,10 @@ seconds, velocities in m/s, densities in kg/m^3. Arrays of points are float64 ``
 - Scenes: :meth:`Scene.load`, :meth:`Scene.from_dict`, :meth:`Scene.run` (the run of
   ``thinwall run``), :meth:`Scene.simulate` to step one from Python, and
   :func:`read_summary` for a run directory's ``summary.json``.
+- Run directories: :func:`frame_files` and :func:`read_frame` read the particles of its
+  frames back as arrays, :func:`read_poses` the moving bodies' poses, :func:`render`
+  draws it as ``thinwall render`` does (PNG frames and an animated GIF) and
+  :func:`render_frame` one frame into an RGBA array.
 
 Bad input raises :class:`InputError` (a ``ValueError``) with the message, file, line and
 field the command line reports; files that cannot be read or written raise
@@ -33,10 +37,15 @@ from ._thinwall import (
     Simulation,
     __version__,
     collide,
+    frame_files,
     icosphere,
     load_body,
     load_mesh,
     mesh_sdf,
+    read_frame,
+    read_poses,
+    render,
+    render_frame,
 )
 
 __all__ = [
@@ -49,12 +58,17 @@ __all__ = [
     "SimulationError",
     "__version__",
     "collide",
+    "frame_files",
     "icosphere",
     "load_body",
     "load_mesh",
     "mesh_file_sdf",
     "mesh_sdf",
+    "read_frame",
+    "read_poses",
     "read_summary",
+    "render",
+    "render_frame",
     "shape_sdf",
 ]
 

@@ -6,7 +6,7 @@ numpy converts to one is accepted.
 """
 
 from os import PathLike
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -196,3 +196,42 @@ def icosphere(
     center: _Vec3 = (0.0, 0.0, 0.0), radius: float = 1.0, subdivisions: int = 5
 ) -> Tuple[_F64, npt.NDArray[np.int64]]:
     """The reference icosphere (m): ``20 * 4**subdivisions`` triangles on the sphere."""
+
+_Camera = Union[None, str, Dict[str, Union[float, _Vec3]]]
+
+def read_frame(path: _Path) -> Dict[str, Any]:
+    """One frame file (VTK or PLY): ``time`` (s), ``positions`` and ``velocities``
+    ``(k, 3)`` (m, m/s), ``densities`` ``(k,)`` (kg/m^3), ``ids`` ``(k,)`` uint32."""
+
+def frame_files(run_dir: _Path) -> List[str]:
+    """A run directory's frame files, in frame order."""
+
+def read_poses(run_dir: _Path) -> List[Dict[str, Any]]:
+    """A run's ``bodies.jsonl``: ``frame``, ``time`` (s), ``body``, ``translation`` (m),
+    ``rotation`` ``[w, x, y, z]`` of ``X = R x + T``, and a dynamic body's
+    ``center_of_mass`` (m); empty for a run without moving bodies."""
+
+def render(
+    run_dir: _Path,
+    out: Optional[_Path] = None,
+    camera: _Camera = None,
+    size: Tuple[int, int] = (800, 600),
+    preview_size: Tuple[int, int] = (400, 300),
+    frames: bool = True,
+    preview: bool = True,
+    max_speed: Optional[float] = None,
+    scene_dir: Optional[_Path] = None,
+) -> Dict[str, Any]:
+    """Draws a run as ``thinwall render`` does (PNG frames, ``preview.gif``) into
+    ``out`` (default ``run_dir/render``); ``camera`` in the ``--camera`` syntax or a dict
+    of its keys; ``max_speed`` in m/s. Returns what was written."""
+
+def render_frame(
+    run_dir: _Path,
+    index: int,
+    camera: _Camera = None,
+    size: Tuple[int, int] = (800, 600),
+    max_speed: Optional[float] = None,
+    scene_dir: Optional[_Path] = None,
+) -> npt.NDArray[np.uint8]:
+    """Frame ``index`` drawn into a new ``(height, width, 4)`` RGBA array."""
