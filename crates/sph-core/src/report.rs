@@ -2,7 +2,7 @@
 //! and where its wall-clock time went.
 
 use crate::boundary::BoundaryReport;
-use crate::math::Real;
+use crate::math::{Real, Vector};
 use crate::solver::SolverStats;
 
 /// Wall-clock seconds spent in each phase of a step.
@@ -62,6 +62,10 @@ pub struct StepReport {
     pub emitted: usize,
     /// Particles removed this step for leaving the domain.
     pub escaped: usize,
+    /// The momentum the emitted particles brought in, kg m/s (world).
+    pub emitted_momentum: Vector,
+    /// The momentum the escaped particles took out, kg m/s (world), as they left.
+    pub escaped_momentum: Vector,
     /// Particles projected out of walls before the first step (first step only).
     pub projected: usize,
     /// Mean relative compression at the start of the step: `mean(max(rho - rho0, 0))/rho0`.

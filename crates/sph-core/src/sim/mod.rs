@@ -384,7 +384,7 @@ impl Simulation {
         let t0 = Instant::now();
         let spacing = self.config.fluid.spacing;
 
-        self.emit(dt)?;
+        report.emitted_momentum = self.emit(dt)?;
         report.emitted = self.scratch.len();
         let n = self.fluid.len();
         let t_sort = Instant::now();
@@ -499,7 +499,7 @@ impl Simulation {
         }
         let (vmax, fastest, non_finite) = max_speed(&self.fluid.velocities);
         self.check_speed(dt, report.cfl, vmax, fastest, non_finite)?;
-        report.escaped = self.remove_escaped();
+        (report.escaped, report.escaped_momentum) = self.remove_escaped();
         self.time += dt;
         self.steps += 1;
         report.step = self.steps;
@@ -547,10 +547,12 @@ impl Simulation {
 
     /// Emits this step's layers of every nozzle, all or none: on an error neither the
     /// fluid nor any nozzle's state has changed.
-    fn emit(&mut self, dt: Real) -> Result<()> {
+    /// Adds this step's particles of the nozzles, and returns the momentum they bring
+    /// (kg m/s).
+    fn emit(&mut self, dt: Real) -> Result<Vector> {
         self.scratch.clear();
         if self.emitters.is_empty() {
-            return Ok(());
+            return Ok(Vector::zeros());
         }
         let s = self.config.fluid.spacing;
         let saved = self.emitters.clone();
@@ -570,10 +572,12 @@ impl Simulation {
             self.scratch.clear();
             return Err(e);
         }
+        let mut momentum = Vector::zeros();
         for (range, velocity) in &batches {
             self.fluid.add(&self.scratch[range.clone()], *velocity)?;
+            momentum += *velocity * (range.len() as Real * self.config.fluid.mass());
         }
-        Ok(())
+        Ok(momentum)
     }
 
     fn compute_densities(&mut self) {
@@ -672,7 +676,9 @@ impl Simulation {
         }
     }
 
-    fn remove_escaped(&mut self) -> usize {
+    /// Removes the particles outside the domain; returns how many, with the momentum
+    /// they take (kg m/s).
+    fn remove_escaped(&mut self) -> (usize, Vector) {
         let domain = self.config.domain;
         // Counted first: most steps lose nothing and need no mask.
         let gone = self
@@ -682,8 +688,13 @@ impl Simulation {
             .with_min_len(4096)
             .filter(|p| !domain.contains(p))
             .count();
+        let mut momentum = Vector::zeros();
         if gone > 0 {
             let keep: Vec<bool> = self.fluid.positions.iter().map(|p| domain.contains(p)).collect();
+            for (v, _) in self.fluid.velocities.iter().zip(&keep).filter(|(_, k)| !**k) {
+                momentum += *v;
+            }
+            momentum *= self.config.fluid.mass();
             self.fluid.retain(&keep);
             self.solver.retain(&keep);
             if let Some(m) = &mut self.motion_start {
@@ -691,7 +702,7 @@ impl Simulation {
                 m.retain(|_| *k.next().expect("one flag a particle"));
             }
         }
-        gone
+        (gone, momentum)
     }
 }
 
