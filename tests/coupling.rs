@@ -206,3 +206,74 @@ fn a_body_placed_in_the_fluid_displaces_it() {
     assert_eq!(sim.fluid().len() as u64 + removed, tank_only.fluid().len() as u64);
     assert_eq!(sim.prepare().unwrap(), 0, "no particle needed projecting out");
 }
+
+/// A block of water let go in the corner of a tank beside a free crate, with a nozzle
+/// pouring in from above: the run's momentum budget in `summary.json`.
+fn dam_break_on_a_crate(solver: &str) -> String {
+    format!(
+        r#"{{
+  "solver": {solver},
+  "spacing": 0.025,
+  "time_step": {{"fixed": 0.004}},
+  "duration": 0.3,
+  "collision": "predictive",
+  "domain": {{"min": [-0.05, -0.05, -0.05], "max": [0.65, 0.65, 0.45]}},
+  "fluid": [{{"min": [0.0, 0.0, 0.0], "max": [0.2, 0.3, 0.4]}}],
+  "emitters": [{{"center": [0.3, 0.5, 0.2], "direction": [0.3, -1, 0], "radius": 0.04, "speed": 1.5, "stop": 0.1}}],
+  "bodies": [
+    {{"name": "tank", "shape": {{"kind": "box", "min": [0, 0, 0], "max": [0.6, 0.6, 0.4]}}, "invert": true,
+     "cell_size": 0.02, "restitution": 0.0}},
+    {{"name": "crate", "shape": {{"kind": "box", "min": [0.35, 0.0, 0.12], "max": [0.47, 0.08, 0.28]}},
+     "cell_size": 0.01, "restitution": 0.0, "friction": 0.3, "dynamic": {{"density": 600}}}}
+  ],
+  "output": {{"frame_rate": 10, "formats": [], "checkpoint": false}}
+}}"#
+    )
+}
+
+/// The run of [`dam_break_on_a_crate`] with `solver`, in a scratch directory: its summary
+/// and how far the crate's centre of mass moved along x (m).
+fn run_dam_break_on_a_crate(solver: &str, name: &str) -> (scene::run::Summary, Real) {
+    let dir = std::env::temp_dir().join(format!("thinwall-coupling-{}-{name}", std::process::id()));
+    let scene = LoadedScene::from_text(
+        dam_break_on_a_crate(solver),
+        Path::new("dam.json"),
+        Path::new("."),
+    )
+    .unwrap();
+    let options = scene::run::RunOptions { overwrite: true };
+    let summary = scene::run::run(&scene, &dir, options, &mut |_| scene::run::Flow::Continue).unwrap();
+    let poses = scene::readback::read_poses(&scene::readback::poses_file(&dir)).unwrap();
+    let x = |p: &scene::run::BodyPose| p.center_of_mass.expect("a dynamic body's centre of mass")[0];
+    let moved = x(poses.last().unwrap()) - x(&poses[0]);
+    std::fs::remove_dir_all(&dir).unwrap();
+    (summary, moved)
+}
+
+/// With the solver's forces between particles pairwise equal and opposite, everything
+/// that changes the total momentum is in the budget: gravity, the tank's walls and the
+/// nozzle; it closes to rounding. XSPH's smoothing is not pairwise equal and opposite,
+/// and the budget shows it.
+#[rstest]
+#[case::without_smoothing(DFSPH, 0.0, 1e-12)]
+#[case::with_xsph(r#"{"name": "dfsph", "xsph": 0.05}"#, 1e-4, 1.0)]
+fn a_dam_break_carrying_a_crate_closes_its_momentum_budget(
+    #[case] solver: &str,
+    #[case] at_least: Real,
+    #[case] below: Real,
+) {
+    let (summary, moved) = run_dam_break_on_a_crate(solver, &format!("budget-{at_least}"));
+    assert_eq!(summary.status, "completed");
+    assert_eq!(summary.leaked_total, 0);
+    let b = summary.momentum.expect("a run with a dynamic body has a budget");
+    let v = Vector::from;
+    assert!(summary.emitted > 0 && v(b.emitted).norm() > 0.0, "{b:?}");
+    // The tank holds the weight up and stops the surge: its impulse is large.
+    assert!(b.walls[1] > 0.5 * -b.gravity[1] && b.walls[0] > 1.0, "{b:?}");
+    assert!(
+        (at_least..below).contains(&b.relative_residual),
+        "relative residual {} not in [{at_least}, {below}): {b:?}",
+        b.relative_residual
+    );
+    assert!(moved > 0.005, "the crate moved {moved} m");
+}

@@ -21,6 +21,7 @@
 //! ```
 
 pub mod body;
+pub mod budget;
 pub mod checkpoint;
 pub mod dam_break;
 pub mod dynamic;

@@ -314,6 +314,9 @@ pub struct Summary {
     pub resumed: u32,
     /// Where the time went, seconds.
     pub timings: StepTimings,
+    /// The linear momentum budget of a run with dynamic bodies (see [`crate::budget`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub momentum: Option<crate::budget::MomentumBudget>,
 }
 
 /// Running sums, kept in the checkpoint.
@@ -358,6 +361,9 @@ struct RunState {
     dynamic_poses: Vec<BodyPose>,
     leaked_ids: Vec<Vec<u32>>,
     totals: Totals,
+    /// The momentum budget's sums, for a run with dynamic bodies.
+    #[serde(default)]
+    momentum: Option<crate::budget::Budget>,
     wall_seconds: Real,
     resumed: u32,
 }
@@ -428,6 +434,7 @@ pub fn run(
             max_particles: sim.fluid().len(),
             ..Totals::default()
         },
+        momentum: crate::budget::Budget::start(&sim),
         wall_seconds: 0.0,
         resumed: 0,
     };
@@ -604,6 +611,9 @@ impl Runner<'_> {
             t.iterations_max = t.iterations_max.max(it);
             t.boundary.merge(&r.boundary);
             t.timings.add(&r.timings);
+            if let Some(b) = &mut self.state.momentum {
+                b.record(&self.sim, &r);
+            }
             if let Some(start) = self.sim.motion_start() {
                 let f = self.sim.fluid();
                 let motions = crate::dynamic::stepped_motions(&self.sim);
@@ -777,6 +787,7 @@ impl Runner<'_> {
             frames: self.frames_written(),
             resumed: self.state.resumed,
             timings: t.timings,
+            momentum: self.state.momentum.as_ref().and_then(|b| b.close(&self.sim)),
         }
     }
 }
@@ -1024,6 +1035,7 @@ mod tests {
             dynamic_poses: Vec::new(),
             leaked_ids: Vec::new(),
             totals: Totals::default(),
+            momentum: None,
             wall_seconds: 1.0,
             resumed: 0,
         };
