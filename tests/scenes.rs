@@ -47,6 +47,8 @@ fn pipe(mode: &str) -> LoadedScene {
 #[case("floating_box_750.json")]
 #[case("rising_sphere.json")]
 #[case("sinking_sphere.json")]
+#[case("floating_cup.json")]
+#[case("dam_break_crate.json")]
 fn shipped_scenes_load_and_build(#[case] name: &str) {
     let scene = LoadedScene::load(&scenes_dir().join(name)).unwrap();
     let sim = scene.build().unwrap();
