@@ -277,3 +277,74 @@ fn a_dam_break_carrying_a_crate_closes_its_momentum_budget(
     );
     assert!(moved > 0.005, "the crate moved {moved} m");
 }
+
+/// A light box let go on the water of a small tank: the coupling is explicit (the body
+/// steps under the load of the fluid's last step), so a body far lighter than the water
+/// it meets is where an added-mass instability would show.
+fn light_box(density: Real) -> String {
+    format!(
+        r#"{{
+  "solver": {{"name": "dfsph"}},
+  "spacing": 0.02,
+  "time_step": {{"fixed": 0.004}},
+  "duration": 1.5,
+  "collision": "predictive",
+  "domain": {{"min": [-0.05, -0.05, -0.05], "max": [0.45, 0.4, 0.45]}},
+  "fluid": [{{"min": [0, 0, 0], "max": [0.4, 0.12, 0.4]}}],
+  "bodies": [
+    {{"name": "tank", "shape": {{"kind": "box", "min": [0, 0, 0], "max": [0.4, 0.35, 0.4]}}, "invert": true,
+     "cell_size": 0.02, "restitution": 0.0}},
+    {{"name": "box", "shape": {{"kind": "box", "min": [0.14, 0.13, 0.14], "max": [0.26, 0.19, 0.26]}},
+     "cell_size": 0.01, "restitution": 0.0, "dynamic": {{"density": {density}}}}}
+  ]
+}}"#
+    )
+}
+
+/// Down to a thousandth of the water's density the box floats on the surface and nothing
+/// blows up at the scene's step: so light a body rides the fluid's surface, no faster
+/// than the fluid about it, and its height settles; an added-mass instability would
+/// amplify each step's motion instead.
+#[rstest]
+#[case::one_tenth(100.0)]
+#[case::one_hundredth(10.0)]
+#[case::one_thousandth(1.0)]
+fn a_body_far_lighter_than_the_water_floats_stably(#[case] density: Real) {
+    let scene = LoadedScene::from_text(light_box(density), Path::new("light.json"), Path::new(".")).unwrap();
+    let mut sim = scene.build().unwrap();
+    sim.prepare().unwrap();
+    // Per step: the body's height, the fastest speed of a point of it (its corners are
+    // 0.085 m from its centre) and the fluid's fastest particle.
+    let mut track: Vec<(Real, Real, Real)> = Vec::new();
+    while sim.time() < 1.5 - 1e-9 {
+        sim.step().unwrap();
+        let walls = sim.boundary().as_any().downcast_ref::<SdfWalls>().unwrap();
+        let b = walls.bodies().flatten().next().unwrap();
+        let body = b.linear_velocity().norm() + b.angular_velocity().norm() * 0.085;
+        let fluid = sim
+            .fluid()
+            .velocities
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, Real::max);
+        track.push((b.position().y, body, fluid));
+    }
+    // The last half second: on the surface (0.12 m; the centre half the box's 0.06 m and
+    // a standoff of at most a spacing above it), its height nearly still.
+    let rest = &track[track.len() - 125..];
+    let (lo, hi) = rest
+        .iter()
+        .fold((Real::MAX, Real::MIN), |(lo, hi), t| (lo.min(t.0), hi.max(t.0)));
+    assert!(
+        lo > 0.12 && hi < 0.12 + 0.03 + 0.02,
+        "the box's centre wanders from {lo} to {hi} m"
+    );
+    assert!(hi - lo < 0.005, "it still bobs by {} m", hi - lo);
+    let (body, fluid) = rest
+        .iter()
+        .fold((0.0, 0.0), |(b, f): (Real, Real), t| (b.max(t.1), f.max(t.2)));
+    assert!(
+        body < fluid,
+        "a point of the body moves at {body} m/s, faster than any particle ({fluid} m/s)"
+    );
+}
