@@ -16,6 +16,19 @@ has the wrong sign.
 
     python bench-harness/python/sdf_bench.py --sizes 64 128 --repeats 5 --slow-repeats 3 --trimesh-repeats 1
 
+``--accuracy-nodes band`` measures the accuracy alone, for tools too slow to query every
+node of a large grid: the point-query tools (pysdf, trimesh, mesh-to-sdf) are called once
+each, with the same call and settings, on only the nodes that the accuracy reads: every
+band node and a random sample of the nodes beyond the band (``--far-sample``, 20,000 by
+default, drawn with the fixed seed ``FAR_SEED``, so every tool gets the same nodes). The
+grid generators (thinwall) still compute their whole grid, read at the same nodes. The
+band columns are then those of a full run; "wrong sign" counts over the nodes at least
+``h`` from the sphere among those queried (the band's and the sample), and the table says
+how many those are. The times of such a run are not full-grid times: the table leaves
+them out, and only the progress lines on standard error show them, marked as such.
+
+    python bench-harness/python/sdf_bench.py --sizes 128 --accuracy-nodes band
+
 Not run by CI: the peers are installed by hand into their own environment (see
 docs/benchmarks.md). A peer that cannot be imported is reported as such.
 """
@@ -38,7 +51,13 @@ import thinwall
 # mesh-to-sdf's scans render offscreen through pyrender; without a display, EGL.
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-Field = Callable[[np.ndarray, np.ndarray, int, np.ndarray], np.ndarray]
+# A generator that computes its whole grid: vertices, faces, nodes a side -> ``(n, n, n)``.
+Grid = Callable[[np.ndarray, np.ndarray, int], np.ndarray]
+# A point-query tool: vertices, faces, points ``(m, 3)`` -> the ``m`` values there.
+Query = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+# The seed of the sample of far nodes that `--accuracy-nodes band` queries.
+FAR_SEED = 20480
 
 
 def axis(n: int) -> np.ndarray:
@@ -53,13 +72,32 @@ def node_points(n: int) -> np.ndarray:
     return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
 
 
-def thinwall_field(v: np.ndarray, f: np.ndarray, n: int, _points: np.ndarray) -> np.ndarray:
+def exact_distance(points: np.ndarray) -> np.ndarray:
+    """The closed form ``|p| - 1`` of the unit sphere at each point."""
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    return np.sqrt(x * x + y * y + z * z) - 1.0
+
+
+def accuracy_nodes(n: int, far_sample: int) -> np.ndarray:
+    """The indices (into ``node_points(n)``, ascending) of the nodes that the accuracy
+    reads: every band node, ``||p| - 1| < 3h``, and ``far_sample`` of the nodes beyond it
+    drawn without replacement with the seed ``FAR_SEED``, for the sign check."""
+    h = 3.0 / (n - 1)
+    distance = np.abs(exact_distance(node_points(n)))
+    band = np.flatnonzero(distance < 3.0 * h)
+    beyond = np.flatnonzero(distance >= 3.0 * h)
+    rng = np.random.default_rng(FAR_SEED)
+    picked = rng.choice(beyond, size=min(far_sample, len(beyond)), replace=False)
+    return np.sort(np.concatenate([band, picked]))
+
+
+def thinwall_field(v: np.ndarray, f: np.ndarray, n: int) -> np.ndarray:
     h = 3.0 / (n - 1)
     grid = thinwall.mesh_sdf(v, f, h, domain=((-1.5, -1.5, -1.5), (1.5, 1.5, 1.5)))
     return grid.values
 
 
-def thinwall_band_field(v: np.ndarray, f: np.ndarray, n: int, _points: np.ndarray) -> np.ndarray:
+def thinwall_band_field(v: np.ndarray, f: np.ndarray, n: int) -> np.ndarray:
     # Exact distances out to 3 cells and the field clamped there: no sweep beyond the
     # band that the accuracy columns read.
     h = 3.0 / (n - 1)
@@ -68,17 +106,17 @@ def thinwall_band_field(v: np.ndarray, f: np.ndarray, n: int, _points: np.ndarra
     return grid.values
 
 
-def pysdf_field(v: np.ndarray, f: np.ndarray, n: int, points: np.ndarray) -> np.ndarray:
+def pysdf_query(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> np.ndarray:
     from pysdf import SDF
 
     # `robust=False`: the sign from the nearest triangle's normal, the faster of its two
     # containment tests, correct on a closed, consistently oriented mesh like this one.
     # pysdf is positive inside.
     sdf = SDF(v, f.astype(np.uint32), robust=False)
-    return -sdf(points).reshape(n, n, n)
+    return -sdf(points)
 
 
-def trimesh_field(v: np.ndarray, f: np.ndarray, n: int, points: np.ndarray) -> np.ndarray:
+def trimesh_query(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> np.ndarray:
     import trimesh
 
     # With `embreex` installed trimesh casts its containment rays with Embree; `rtree`
@@ -91,35 +129,41 @@ def trimesh_field(v: np.ndarray, f: np.ndarray, n: int, points: np.ndarray) -> n
     batch = 8192
     d = np.concatenate([trimesh.proximity.signed_distance(mesh, points[i:i + batch])
                         for i in range(0, len(points), batch)])
-    return -d.reshape(n, n, n)
+    return -d
 
 
-def mesh_to_sdf_field(method: str) -> Field:
+def mesh_to_sdf_query(method: str) -> Query:
     """mesh-to-sdf with `surface_point_method=method` and `sign_method="normal"` (the
     sign from the nearest surface samples' normals, its faster sign test; its defaults
     otherwise). "scan" (the default) renders 100 virtual scans of 400 x 400 pixels through
     pyrender; "sample" draws 10 million points from the triangles instead, documented as
     fit only for closed meshes with consistent normals, as this one is."""
 
-    def field(v: np.ndarray, f: np.ndarray, n: int, points: np.ndarray) -> np.ndarray:
+    def query(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> np.ndarray:
         import mesh_to_sdf
         import trimesh
 
         mesh = trimesh.Trimesh(vertices=v, faces=f, process=False)
         d = mesh_to_sdf.mesh_to_sdf(mesh, points, surface_point_method=method, sign_method="normal")
-        return np.asarray(d, dtype=np.float64).reshape(n, n, n)
+        return np.asarray(d, dtype=np.float64)
 
-    return field
+    return query
 
 
-GENERATORS: Dict[str, Field] = {
+GRIDS: Dict[str, Grid] = {
     "thinwall": thinwall_field,
     "thinwall-band": thinwall_band_field,
-    "pysdf": pysdf_field,
-    "trimesh": trimesh_field,
-    "mesh-to-sdf-scan": mesh_to_sdf_field("scan"),
-    "mesh-to-sdf-sample": mesh_to_sdf_field("sample"),
 }
+
+QUERIES: Dict[str, Query] = {
+    "pysdf": pysdf_query,
+    "trimesh": trimesh_query,
+    "mesh-to-sdf-scan": mesh_to_sdf_query("scan"),
+    "mesh-to-sdf-sample": mesh_to_sdf_query("sample"),
+}
+
+# Every generator, in the order of the table.
+GENERATORS = [*GRIDS, *QUERIES]
 
 # The module each generator imports, and the distribution that gives its version.
 IMPORTS = {
@@ -149,11 +193,25 @@ def version(name: str) -> Optional[str]:
         return getattr(module, "__version__", "?")
 
 
-def accuracy(values: np.ndarray, n: int) -> Dict[str, float]:
+def generate(g: str, v: np.ndarray, f: np.ndarray, n: int, points: np.ndarray,
+             nodes: Optional[np.ndarray]) -> np.ndarray:
+    """Generator ``g``'s values at ``points``, the nodes of index ``nodes`` (every node
+    where ``nodes`` is ``None``), x fastest. A grid generator computes its whole grid."""
+    if g in GRIDS:
+        values = GRIDS[g](v, f, n)
+        assert values.shape == (n, n, n), (g, values.shape)
+        values = values.ravel()
+        return values if nodes is None else values[nodes]
+    values = np.asarray(QUERIES[g](v, f, points))
+    assert values.shape == (len(points),), (g, values.shape)
+    return values
+
+
+def accuracy(values: np.ndarray, points: np.ndarray, n: int) -> Dict[str, float]:
+    """Errors against ``|p| - 1`` at the band nodes among ``points``, and the wrong signs
+    among those at least ``h`` from the sphere."""
     h = 3.0 / (n - 1)
-    a = axis(n)
-    z, y, x = np.meshgrid(a, a, a, indexing="ij")
-    exact = np.sqrt(x * x + y * y + z * z) - 1.0
+    exact = exact_distance(points)
     band = np.abs(exact) < 3.0 * h
     error = np.abs(values[band] - exact[band])
     far = np.abs(exact) >= h
@@ -163,6 +221,7 @@ def accuracy(values: np.ndarray, n: int) -> Dict[str, float]:
         "band_max_over_h": float(error.max() / h),
         "band_mean": float(error.mean()),
         "wrong_sign": int(np.sum(np.sign(values[far]) != np.sign(exact[far]))),
+        "sign_nodes": int(far.sum()),
     }
 
 
@@ -178,9 +237,17 @@ def main() -> None:
                         help="timed runs of mesh-to-sdf (about a minute each)")
     parser.add_argument("--trimesh-repeats", type=int, default=1,
                         help="timed runs of trimesh (minutes each at 64^3, most of an hour at 128^3)")
-    parser.add_argument("--only", nargs="+", choices=sorted(GENERATORS), help="generators to run")
+    parser.add_argument("--accuracy-nodes", choices=["all", "band"], default="all",
+                        help="'all': time every generator over the whole grid (the default); "
+                             "'band': one call each, the point-query tools on the band nodes and "
+                             "a sample of the far ones only, accuracy alone (see above)")
+    parser.add_argument("--far-sample", type=int, default=20000,
+                        help="with --accuracy-nodes band, the nodes beyond the band sampled "
+                             "for the sign check")
+    parser.add_argument("--only", nargs="+", choices=GENERATORS, help="generators to run")
     parser.add_argument("--json", help="also write the results to this file")
     args = parser.parse_args()
+    subset = args.accuracy_nodes == "band"
 
     names = [g for g in GENERATORS if not args.only or g in args.only]
     versions = {g: version(g) for g in names}
@@ -192,29 +259,44 @@ def main() -> None:
 
     results: List[Dict[str, object]] = []
     for n in args.sizes:
-        points = node_points(n)
+        nodes = accuracy_nodes(n, args.far_sample) if subset else None
+        points = node_points(n) if nodes is None else node_points(n)[nodes]
         times: Dict[str, List[float]] = {g: [] for g in ready}
         fields: Dict[str, np.ndarray] = {}
         repeats = {g: args.repeats for g in ready}
         repeats.update({g: args.slow_repeats for g in ready if g.startswith("mesh-to-sdf")})
         repeats.update({g: args.trimesh_repeats for g in ready if g == "trimesh"})
+        if subset:
+            repeats = {g: 1 for g in ready}
+            print(f"  {n}^3: {len(points)} of {n ** 3} nodes queried", file=sys.stderr, flush=True)
         for r in range(max(repeats.values())):
             for g in ready:
                 if r >= repeats[g]:
                     continue
                 start = time.perf_counter()
-                values = GENERATORS[g](v, f, n, points)
+                values = generate(g, v, f, n, points, nodes)
                 times[g].append(time.perf_counter() - start)
-                assert values.shape == (n, n, n), (g, values.shape)
                 fields[g] = values
-                print(f"  {n}^3 repeat {r + 1} {g}: {seconds(times[g][-1])}", file=sys.stderr, flush=True)
+                what = " (these nodes only, not a full-grid time)" if subset and g in QUERIES else ""
+                print(f"  {n}^3 repeat {r + 1} {g}: {seconds(times[g][-1])}{what}",
+                      file=sys.stderr, flush=True)
         for g in ready:
-            row = {"n": n, "generator": g, "version": versions[g], "repeats": len(times[g]),
-                   "median_s": statistics.median(times[g]), "times_s": times[g]}
-            row.update(accuracy(fields[g], n))
+            row: Dict[str, object] = {"n": n, "generator": g, "version": versions[g]}
+            if subset:
+                # Not comparable with a full run's times: kept apart, under another key.
+                row.update({"accuracy_nodes": "band", "queried_nodes": len(points),
+                            "far_sample": args.far_sample, "far_seed": FAR_SEED,
+                            "subset_query_s": times[g][0]})
+            else:
+                row.update({"repeats": len(times[g]), "median_s": statistics.median(times[g]),
+                            "times_s": times[g]})
+            row.update(accuracy(fields[g], points, n))
             results.append(row)
         # What is measured so far, in case a later size does not finish.
-        table(results)
+        if subset:
+            accuracy_table(results)
+        else:
+            table(results)
         if args.json:
             with open(args.json, "w", encoding="utf-8") as out:
                 json.dump(results, out, indent=2)
@@ -231,6 +313,18 @@ def table(results: List[Dict[str, object]]) -> None:
         print(f"| {row['n']}³ | {row['generator']} | {seconds(row['median_s'])} | {ratio} "
               f"| {row['band_max']:.2e} | {row['band_max_over_h']:.4f} | {row['band_mean']:.2e} "
               f"| {row['wrong_sign']} |", flush=True)
+
+
+def accuracy_table(results: List[Dict[str, object]]) -> None:
+    """The results of an ``--accuracy-nodes band`` run as a Markdown table, without times."""
+    print()
+    print("| nodes | generator | queried nodes | band max (m) | band max / h | band mean (m) "
+          "| wrong sign (of nodes checked) |")
+    print("|---|---|---|---|---|---|---|")
+    for row in results:
+        print(f"| {row['n']}³ | {row['generator']} | {row['queried_nodes']:,} "
+              f"| {row['band_max']:.2e} | {row['band_max_over_h']:.4f} | {row['band_mean']:.2e} "
+              f"| {row['wrong_sign']} of {row['sign_nodes']:,} |", flush=True)
 
 
 if __name__ == "__main__":
