@@ -33,9 +33,9 @@ use scene::leaks::LeakOptions;
 use scene::{LoadedScene, Mode};
 use sdf_grid::Shape;
 use sdf_grid::math::{Point, Real, Vector};
-use sph_core::{Fluid, SphError};
+use sph_core::Fluid;
 
-use super::{cell_text, fmt_dt, load_scene};
+use super::{cell_text, fmt_dt, load_scene, step_counting_leaks};
 use crate::error::{HarnessError, Result};
 use crate::table::Table;
 
@@ -425,29 +425,14 @@ fn run_once(scene: &LoadedScene, setup: &Setup, dt: Real, window: Real) -> Resul
     let mut counter = scene.leak_counter(LeakOptions::default())?;
     sim.prepare()?;
     let particles = sim.fluid().len();
-    let mut failure = None;
     let (mut level, mut surface, mut bottom, mut samples) = (0.0, 0.0, 0.0, 0usize);
     let (mut tilt, mut speed): (Real, Real) = (0.0, 0.0);
     let clock = Instant::now();
     // Seconds spent measuring, taken off the wall time.
     let mut measuring = 0.0;
-    while !sph_core::time_reached(sim.time(), duration) {
-        let start_time = sim.time();
-        let r = match sim.step() {
-            Ok(r) => r,
-            Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => {
-                failure = Some(e.to_string());
-                break;
-            }
-            Err(e) => return Err(e.into()),
-        };
-        if let Some(start) = sim.motion_start() {
-            let f = sim.fluid();
-            let motions = scene::dynamic::stepped_motions(&sim);
-            counter.record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
-        }
+    let failure = step_counting_leaks(&mut sim, &mut counter, duration, |sim, _| {
         if sim.time() < duration - window - 1e-9 {
-            continue;
+            return Ok(());
         }
         let measure = Instant::now();
         let walls = sim
@@ -475,7 +460,8 @@ fn run_once(scene: &LoadedScene, setup: &Setup, dt: Real, window: Real) -> Resul
         tilt = tilt.max((pose.rotation * Vector::y()).angle(&Vector::y()).to_degrees());
         speed = speed.max(body.linear_velocity().norm());
         measuring += measure.elapsed().as_secs_f64();
-    }
+        Ok(())
+    })?;
     let wall = clock.elapsed().as_secs_f64() - measuring;
     let walls = sim
         .boundary()

@@ -20,9 +20,9 @@ pub mod stability_modes;
 use std::path::Path;
 use std::time::Instant;
 
-use scene::leaks::LeakOptions;
+use scene::leaks::{LeakCounter, LeakOptions};
 use scene::{LoadedScene, Mode};
-use sph_core::{Bounds, Fluid, Real, SphError};
+use sph_core::{Bounds, Fluid, Real, Simulation, SphError, StepReport};
 
 use crate::error::{HarnessError, Result};
 
@@ -111,6 +111,39 @@ pub fn run_scene(
     Ok(best.expect("at least one repeat"))
 }
 
+/// Steps `sim` to `duration` seconds, `counter` judging every step for leaks, and calls
+/// `each` after each step with the step's report. Returns the failure that ended the run
+/// early: a blow-up or a pressure solve that missed its tolerance is a study's result, not
+/// an error.
+///
+/// # Errors
+/// Any other failure of a step, of the leak counter or of `each`.
+fn step_counting_leaks(
+    sim: &mut Simulation,
+    counter: &mut LeakCounter,
+    duration: Real,
+    mut each: impl FnMut(&Simulation, &StepReport) -> Result<()>,
+) -> Result<Option<String>> {
+    // The same end test as `Simulation::run_until`, so the last step is not one too many.
+    while !sph_core::time_reached(sim.time(), duration) {
+        let start_time = sim.time();
+        let r = match sim.step() {
+            Ok(r) => r,
+            Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => {
+                return Ok(Some(e.to_string()));
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if let Some(start) = sim.motion_start() {
+            let f = sim.fluid();
+            let motions = scene::dynamic::stepped_motions(sim);
+            counter.record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
+        }
+        each(sim, &r)?;
+    }
+    Ok(None)
+}
+
 fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) -> Result<SceneRun> {
     let duration = scene.scene.duration.0;
     let mut sim = scene.build()?;
@@ -120,33 +153,18 @@ fn run_once(scene: &LoadedScene, dt: Real, mode: Mode, probe: Option<&Probe>) ->
     let mut samples = Vec::new();
     let mut emitted = 0u64;
     let mut max_cfl: Real = 0.0;
-    let mut failure = None;
     let clock = Instant::now();
-    // The same end test as `Simulation::run_until`, so the last step is not one too many.
-    while !sph_core::time_reached(sim.time(), duration) {
-        let start_time = sim.time();
-        let r = match sim.step() {
-            Ok(r) => r,
-            Err(e @ (SphError::BlowUp { .. } | SphError::NotConverged { .. })) => {
-                failure = Some(e.to_string());
-                break;
-            }
-            Err(e) => return Err(e.into()),
-        };
+    let failure = step_counting_leaks(&mut sim, &mut counter, duration, |sim, r| {
         emitted += r.emitted as u64;
         max_cfl = max_cfl.max(r.cfl);
-        if let Some(start) = sim.motion_start() {
-            let f = sim.fluid();
-            let motions = scene::dynamic::stepped_motions(&sim);
-            counter.record_stepped(&f.ids, start, &f.positions, start_time, r.dt, &motions)?;
-        }
         if let Some(p) = probe {
             let due = (samples.len() + 1) as Real * p.every;
             if sim.time() >= due * (1.0 - 1e-9) && due <= duration * (1.0 + 1e-9) {
                 samples.push(sample(sim.time(), sim.fluid(), &p.region));
             }
         }
-    }
+        Ok(())
+    })?;
     let wall_time = clock.elapsed().as_secs_f64();
     Ok(SceneRun {
         dt,
