@@ -35,18 +35,10 @@ use sdf_grid::Shape;
 use sdf_grid::math::{Point, Real, Vector};
 use sph_core::Fluid;
 
+pub use super::LadderScene;
 use super::{cell_text, fmt_dt, load_scene, step_counting_leaks};
 use crate::error::{HarnessError, Result};
 use crate::table::Table;
-
-/// A scene file and the steps it is run at.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct BuoyancyCase {
-    /// The scene file's name inside [`BuoyancyConfig::scenes_dir`].
-    pub file: String,
-    /// Fixed steps, seconds, ascending.
-    pub steps: Vec<Real>,
-}
 
 /// What the study runs.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -54,7 +46,7 @@ pub struct BuoyancyConfig {
     /// The directory of the scene files.
     pub scenes_dir: PathBuf,
     /// The scenes and their steps.
-    pub cases: Vec<BuoyancyCase>,
+    pub cases: Vec<LadderScene>,
     /// The closing interval the means are taken over, seconds.
     pub window: Real,
     /// Run each scene this long instead of its own duration, seconds (the quick size).
@@ -76,7 +68,7 @@ impl Default for BuoyancyConfig {
             scenes_dir: PathBuf::from("scenes"),
             cases: FLOATING
                 .iter()
-                .map(|f| BuoyancyCase {
+                .map(|f| LadderScene {
                     file: (*f).into(),
                     steps: vec![1.25e-3, 2.5e-3, 5e-3],
                 })
@@ -94,7 +86,7 @@ impl BuoyancyConfig {
         Self {
             cases: ["floating_box_500.json", "sinking_sphere.json"]
                 .iter()
-                .map(|f| BuoyancyCase {
+                .map(|f| LadderScene {
                     file: (*f).into(),
                     steps: vec![2.5e-3],
                 })
@@ -134,10 +126,8 @@ impl BuoyancyConfig {
                 self.window
             ));
         }
-        for c in &self.cases {
-            if c.steps.is_empty() || c.steps.windows(2).any(|w| w[0] >= w[1]) {
-                return bad(format!("{}: steps must be a non-empty ascending list", c.file));
-            }
+        if let Some(fault) = self.cases.iter().find_map(LadderScene::fault) {
+            return bad(fault);
         }
         Ok(())
     }

@@ -17,19 +17,11 @@ use std::path::{Path, PathBuf};
 use scene::Mode;
 use sph_core::Real;
 
+pub use super::LadderScene;
 use super::{SceneRun, cell_text, fmt_dt, load_scene, run_scene};
 use crate::error::{HarnessError, Result};
 use crate::plot::{PlotSpec, Series, line_plot_svg};
 use crate::table::Table;
-
-/// A scene file and the steps it is run at.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct LadderScene {
-    /// The scene file's name inside [`LeakageConfig::scenes_dir`].
-    pub file: String,
-    /// Fixed steps, seconds, ascending.
-    pub steps: Vec<Real>,
-}
 
 /// What the study runs.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -114,10 +106,8 @@ impl LeakageConfig {
         if self.modes.is_empty() || self.scenes.is_empty() {
             return bad("needs at least one scene and one mode".into());
         }
-        for s in &self.scenes {
-            if s.steps.is_empty() || s.steps.windows(2).any(|w| w[0] >= w[1]) {
-                return bad(format!("{}: steps must be a non-empty ascending list", s.file));
-            }
+        if let Some(fault) = self.scenes.iter().find_map(LadderScene::fault) {
+            return bad(fault);
         }
         Ok(())
     }

@@ -194,6 +194,24 @@ fn sample(time: Real, fluid: &Fluid, region: &Bounds) -> Sample {
     }
 }
 
+/// A scene file and the fixed steps a study runs it at.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LadderScene {
+    /// The scene file's name inside the study's scene directory.
+    pub file: String,
+    /// Fixed steps, seconds, ascending.
+    pub steps: Vec<Real>,
+}
+
+impl LadderScene {
+    /// What is wrong with the ladder, if anything: its steps must be a non-empty
+    /// ascending list.
+    fn fault(&self) -> Option<String> {
+        (self.steps.is_empty() || self.steps.windows(2).any(|w| w[0] >= w[1]))
+            .then(|| format!("{}: steps must be a non-empty ascending list", self.file))
+    }
+}
+
 /// Loads the scene file `name` from `dir`, naming the file on failure.
 fn load_scene(dir: &Path, name: &str) -> Result<LoadedScene> {
     Ok(LoadedScene::load(&dir.join(name))?)
