@@ -252,7 +252,7 @@ def measure(spec, particles, poses, stop_at):
         draft = sum(lv - p["bottom"] for lv, p in zip(levels, window)) / len(window)
         archimedes = spec["density"] / RHO_FLUID * sy
         out.update({"level_m": round(sum(levels) / len(levels), 6), "draft_m": round(draft, 6),
-                    "archimedes_m": archimedes, "error": round((draft - archimedes) / archimedes, 5)})
+                    "archimedes_m": archimedes, "draft_error": round((draft - archimedes) / archimedes, 5)})
     else:
         out.update({"height_above_floor_m": round(bottom, 6)})
     return out
@@ -284,7 +284,7 @@ def read_thinwall(args, spec):
     result = {
         "code": "thinwall",
         "scene": args.scene,
-        "dt": (summary.get("dt") or {}).get("max"),
+        "dt": (scene.get("time_step") or {}).get("fixed"),  # a run that fails at step 0 reports no step
         "status": "completed" if completed else "failed",
         "error": summary.get("error"),
         "particles": summary.get("particles"),

@@ -81,7 +81,7 @@ for (scene, dt), pair in by.items():
             run = "completed" if ok else f"{r['status']} ({r['sim_time_s']:.3f} s reached)"
             wall = r["wall_s"]
         if ok and scene == "box":
-            value, err = f"{1e3 * r['draft_m']:.1f}", f"{100 * r['error']:+.1f}%"
+            value, err = f"{1e3 * r['draft_m']:.1f}", f"{100 * r['draft_error']:+.1f}%"
         elif ok:
             value, err = f"{1e3 * r['height_above_floor_m']:.2f}", "on the floor"
         else:
