@@ -1,6 +1,7 @@
 //! Leaks against the time step: the shipped scenes with a thin shell (the pipe onto a
 //! membrane, the cup, and the moving shells: a paddle, a mixer's blades, a shaken tank, a
-//! rising membrane) at a ladder of fixed steps, once per collision mode, counting the
+//! rising membrane), and those with a body the fluid pushes (the cup floating, filling
+//! and sinking; a crate carried by a dam break) at a ladder of fixed steps, once per collision mode, counting the
 //! particles that got through the shell (judged on the true geometry, in a moving body's
 //! own frame, see [`scene::leaks`]).
 //!
@@ -63,6 +64,14 @@ impl Default for LeakageConfig {
                 LadderScene {
                     file: "rising_membrane.json".into(),
                     steps: vec![2.5e-3, 5e-3, 1e-2, 2e-2],
+                },
+                LadderScene {
+                    file: "floating_cup.json".into(),
+                    steps: vec![2e-3, 4e-3, 8e-3, 1.6e-2],
+                },
+                LadderScene {
+                    file: "dam_break_crate.json".into(),
+                    steps: vec![2e-3, 4e-3, 8e-3, 1.6e-2],
                 },
             ],
             modes: Mode::ALL.to_vec(),
