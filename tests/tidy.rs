@@ -100,14 +100,15 @@ fn crates_depend_only_downwards() {
             .all(|d| ["sdf-grid", "sph-core", "collide-core", "rigid"].contains(&d.as_str())),
         "fluid-walls names no collision mode: {deps:?}"
     );
-    // The Python package converts and calls the library crates: it never reaches the
-    // studies or the command-line tool, whose work it would then duplicate or hide.
+    // The Python package converts and calls the library crates and the pictures of runs:
+    // it never reaches the studies or the command-line tool, whose work it would then
+    // duplicate or hide.
     let python = std::fs::read_to_string(root().join("python/Cargo.toml")).unwrap();
     let deps = local_dependencies(&python, &names);
     assert!(
         deps.iter()
-            .all(|d| ["sdf-grid", "sph-core", "collide-core", "scene"].contains(&d.as_str())),
-        "the Python package depends only on library crates: {deps:?}"
+            .all(|d| ["sdf-grid", "sph-core", "collide-core", "scene", "render"].contains(&d.as_str())),
+        "the Python package depends only on library crates and render: {deps:?}"
     );
     let rigid = std::fs::read_to_string(root().join("crates/rigid/Cargo.toml")).unwrap();
     let deps = local_dependencies(&rigid, &names);
