@@ -342,8 +342,8 @@ fn comparable(mut r: SceneRun) -> SceneRun {
 }
 
 /// The committed leakage study is what `cargo xtask leakage` gives now: its config is the
-/// default, the runs at dt 1e-2 reproduce (all but their wall time), and the docs quote
-/// the committed table.
+/// default, each scene's runs at its first step from 1e-2 s on reproduce (all but their
+/// wall time), and the docs quote the committed table.
 #[test]
 fn committed_leakage_study_is_current() -> anyhow::Result<()> {
     let read = |p: &str| std::fs::read_to_string(root().join(p));
@@ -355,9 +355,19 @@ fn committed_leakage_study_is_current() -> anyhow::Result<()> {
     );
     for scene in &committed.scenes {
         let loaded = LoadedScene::load(&scenes_dir().join(&scene.file))?;
+        let ladder = &LeakageConfig::default().scenes;
+        let steps = &ladder
+            .iter()
+            .find(|l| l.file == scene.file)
+            .expect("a default scene")
+            .steps;
+        let dt = *steps
+            .iter()
+            .find(|&&dt| dt >= 1e-2 * (1.0 - 1e-9))
+            .expect("each ladder reaches 1e-2 s");
         for &mode in &committed.config.modes {
-            let then = scene.run(1e-2, mode).expect("the ladders hold 1e-2");
-            let now = run_scene(&loaded, 1e-2, mode, None, 1)?;
+            let then = scene.run(dt, mode).expect("the run of a step of the ladder");
+            let now = run_scene(&loaded, dt, mode, None, 1)?;
             assert_close(&comparable(now), &comparable(then.clone()), "cargo xtask leakage");
         }
     }
