@@ -167,6 +167,7 @@ const CRATE: &str = r#"    {"name": "crate", "shape": {"kind": "box", "min": [0.
      "cell_size": 0.004, "dynamic": {"density": 800}}"#.to_string(),
     11, "bodies[1].shell", "the mesh is open")]
 #[case::with_motion(format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1}}, \"motion\": {{\"constant\": {{}}}}}}"), 13, "bodies[1].dynamic", "not both")]
+#[case::too_light(format!("{CRATE}\n     \"dynamic\": {{\"density\": 5}}}}"), 13, "bodies[1].dynamic", "too light: its mean density over the fluid's rest density is 5.000e-3, below the 1e-2")]
 #[case::two_dynamic(
     format!("{CRATE}\n     \"dynamic\": {{\"mass\": 1}}}},\n    {{\"name\": \"ball\", \"shape\": {{\"kind\": \"sphere\", \"center\": [0.3, 0.5, 0.3], \"radius\": 0.05}},\n     \"cell_size\": 0.01, \"dynamic\": {{\"mass\": 1}}}}"),
     15, "bodies[2].dynamic", "at most one dynamic body")]
@@ -280,7 +281,8 @@ fn a_dam_break_carrying_a_crate_closes_its_momentum_budget(
 
 /// A light box let go on the water of a small tank: the coupling is explicit (the body
 /// steps under the load of the fluid's last step), so a body far lighter than the water
-/// it meets is where an added-mass instability would show.
+/// it meets is where an added-mass instability would show. `allow_light` lets the boxes
+/// below [`scene::dynamic::MIN_DENSITY_RATIO`] run, to show where the limit comes from.
 fn light_box(density: Real) -> String {
     format!(
         r#"{{
@@ -295,20 +297,21 @@ fn light_box(density: Real) -> String {
     {{"name": "tank", "shape": {{"kind": "box", "min": [0, 0, 0], "max": [0.4, 0.35, 0.4]}}, "invert": true,
      "cell_size": 0.02, "restitution": 0.0}},
     {{"name": "box", "shape": {{"kind": "box", "min": [0.14, 0.13, 0.14], "max": [0.26, 0.19, 0.26]}},
-     "cell_size": 0.01, "restitution": 0.0, "dynamic": {{"density": {density}}}}}
+     "cell_size": 0.01, "restitution": 0.0, "dynamic": {{"density": {density}, "allow_light": true}}}}
   ]
 }}"#
     )
 }
 
-/// Down to a thousandth of the water's density the box floats on the surface and nothing
-/// blows up at the scene's step: so light a body rides the fluid's surface, no faster
-/// than the fluid about it, and its height settles; an added-mass instability would
-/// amplify each step's motion instead.
+/// Down to a few ten-thousandths of the water's density the box floats on the surface and
+/// nothing blows up at the scene's step: so light a body rides the fluid's surface, no
+/// faster than the fluid about it, and its height settles. Between those, and below, an
+/// added-mass instability throws it off (see the next test).
 #[rstest]
 #[case::one_tenth(100.0)]
-#[case::one_hundredth(10.0)]
+#[case::one_fiftieth(20.0)]
 #[case::one_thousandth(1.0)]
+#[case::three_ten_thousandths(0.3)]
 fn a_body_far_lighter_than_the_water_floats_stably(#[case] density: Real) {
     let scene = LoadedScene::from_text(light_box(density), Path::new("light.json"), Path::new(".")).unwrap();
     let mut sim = scene.build().unwrap();
@@ -346,5 +349,31 @@ fn a_body_far_lighter_than_the_water_floats_stably(#[case] density: Real) {
     assert!(
         body < fluid,
         "a point of the body moves at {body} m/s, faster than any particle ({fluid} m/s)"
+    );
+}
+
+/// Half a thousandth and a ten-thousandth of the water's density: the explicit coupling
+/// fails, the first by blowing up, the second by throwing the box out of the water. These
+/// are why a scene refuses bodies below [`scene::dynamic::MIN_DENSITY_RATIO`] (ten times
+/// the first failure) unless asked to run them.
+#[rstest]
+#[case::half_a_thousandth(0.5)]
+#[case::one_ten_thousandth(0.1)]
+fn a_body_lighter_still_meets_the_added_mass_instability(#[case] density: Real) {
+    let scene = LoadedScene::from_text(light_box(density), Path::new("light.json"), Path::new(".")).unwrap();
+    let mut sim = scene.build().unwrap();
+    sim.prepare().unwrap();
+    let mut highest: Real = 0.0;
+    while sim.time() < 1.5 - 1e-9 {
+        if sim.step().is_err() {
+            return;
+        }
+        let walls = sim.boundary().as_any().downcast_ref::<SdfWalls>().unwrap();
+        highest = highest.max(walls.bodies().flatten().next().unwrap().position().y);
+    }
+    // Floating, its centre stays below 0.17 m (see the test above).
+    assert!(
+        highest > 0.25,
+        "the box stayed on the water (centre at most {highest} m)"
     );
 }

@@ -39,6 +39,10 @@ pub struct DynamicDesc {
     /// Angular velocity at the start, axis times rad/s (world).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub angular_velocity: Option<Vec3>,
+    /// Runs a body lighter than [`MIN_DENSITY_RATIO`] of the fluid it displaces instead of
+    /// refusing it, for studying the instability such a body meets.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_light: bool,
 }
 
 /// A fault of a `dynamic` key: the field below `dynamic` and what is wrong.
@@ -197,6 +201,50 @@ impl LoadedScene {
     }
 }
 
+/// The lightest dynamic body a scene takes, as its mass over that of the fluid it
+/// displaces. The coupling is explicit (a body steps under the fluid's load of the step
+/// just taken), and a body much lighter than the fluid it moves meets the added-mass
+/// instability: measured at 0.02 m spacing and 4 ms steps, boxes of 1e-3 and 3e-4 of the
+/// water's density float, one of 5e-4 blows up and one of 1e-4 is thrown out of the
+/// water (`tests/coupling.rs`, with `allow_light`); the limit keeps ten times the first
+/// failure.
+pub const MIN_DENSITY_RATIO: Real = 1e-2;
+
+impl DynamicDesc {
+    /// The body's mass over the mass of fluid of `rest_density` (kg/m³) in its volume, or,
+    /// for a shell, in a layer one `spacing` (m) thick over its area: the fluid stands off
+    /// a thin shell by about half a spacing on each side.
+    fn density_ratio(
+        &self,
+        body: &BodyDesc,
+        geometry: &Geometry,
+        rest_density: Real,
+        spacing: Real,
+    ) -> Result<Real, DynamicFault> {
+        let m = self.rigid_mass(body, geometry)?.mass;
+        let volume = match (geometry.side(), geometry.surface()) {
+            (Side::Shell, Surface::Mesh(mesh)) => {
+                // At unit thickness the shell's volume is its area.
+                mass::shell_from_mesh(mesh, 1.0)
+                    .map_err(|e| fault("", e.to_string()))?
+                    .volume
+                    * spacing
+            }
+            (_, Surface::Mesh(mesh)) => {
+                mass::solid_from_mesh(mesh)
+                    .map_err(|e| fault("", e.to_string()))?
+                    .volume
+            }
+            (_, Surface::Shape(shape)) => {
+                mass::solid_from_shape(shape)
+                    .map_err(|e| fault("", e.to_string()))?
+                    .volume
+            }
+        };
+        Ok(m / (rest_density * volume))
+    }
+}
+
 fn aabb_contains(b: &Aabb, p: &Point) -> bool {
     (0..3).all(|a| p[a] >= b.min[a] && p[a] <= b.max[a])
 }
@@ -207,12 +255,40 @@ fn aabb_contains(b: &Aabb, p: &Point) -> bool {
 pub(crate) fn check_dynamic(
     bodies: &[LoadedBody],
     names: &[String],
+    fluid: (Real, Real),
     fault: &impl Fn(&str, String) -> SceneError,
 ) -> Result<()> {
     let dynamic: Vec<usize> = (0..bodies.len()).filter(|&k| bodies[k].is_dynamic()).collect();
     let Some(&first) = dynamic.first() else {
         return Ok(());
     };
+    let (rest_density, spacing) = fluid;
+    for &k in &dynamic {
+        let b = &bodies[k];
+        let desc = b.desc.dynamic.as_ref().expect("a dynamic body's description");
+        if desc.allow_light {
+            continue;
+        }
+        let ratio = desc
+            .density_ratio(&b.desc, &b.geometry, rest_density, spacing)
+            .map_err(|(field, message)| fault(&format!("bodies[{k}].{field}"), message))?;
+        if ratio < MIN_DENSITY_RATIO {
+            let what = if b.geometry.side() == Side::Shell {
+                "its areal density over the fluid's rest density times the spacing"
+            } else {
+                "its mean density over the fluid's rest density"
+            };
+            return Err(fault(
+                &format!("bodies[{k}].dynamic"),
+                format!(
+                    "dynamic body `{}` is too light: {what} is {ratio:.3e}, below the {MIN_DENSITY_RATIO:e} \
+                     that the explicit coupling keeps stable (lighter bodies meet the added-mass instability; \
+                     \"allow_light\": true runs it anyway)",
+                    names[k]
+                ),
+            ));
+        }
+    }
     if let Some(&second) = dynamic.get(1) {
         return Err(fault(
             &format!("bodies[{second}].dynamic"),

@@ -506,7 +506,7 @@ impl LoadedScene {
             bodies.push(body);
             starts.push(start);
         }
-        crate::dynamic::check_dynamic(&bodies, &names, &fault)?;
+        crate::dynamic::check_dynamic(&bodies, &names, (scene.rest_density.0, scene.spacing.0), &fault)?;
         // Nozzles must not sit inside a solid: their particles would be born in a wall.
         for (k, e) in scene.emitters.iter().enumerate() {
             let c = e.center.point();
