@@ -48,6 +48,16 @@ struct Place {
     field: Option<String>,
 }
 
+impl Place {
+    /// The place of a fault in the file (or directory) `path`, with no line.
+    fn file(path: impl std::fmt::Display) -> Self {
+        Self {
+            file: Some(path.to_string()),
+            ..Self::default()
+        }
+    }
+}
+
 /// Builds the exception `E` with `text` as its message and the place's attributes.
 fn raise<E: pyo3::PyTypeInfo>(py: Python<'_>, text: String, message: String, place: Place) -> PyErr {
     let err = PyErr::from_type(py.get_type::<E>(), (text,));
@@ -81,33 +91,15 @@ pub fn bad_argument(field: &str, message: impl Into<String>) -> PyErr {
 pub fn to_py(error: SceneError) -> PyErr {
     let text = error.to_string();
     Python::attach(|py| match error {
-        SceneError::Io { path, error } => raise::<FileError>(
-            py,
-            text,
-            error.to_string(),
-            Place {
-                file: Some(path.display().to_string()),
-                ..Place::default()
-            },
-        ),
-        SceneError::Sdf { path, error } => raise::<InputError>(
-            py,
-            text,
-            error.to_string(),
-            Place {
-                file: Some(path.display().to_string()),
-                ..Place::default()
-            },
-        ),
-        SceneError::UnknownMeshFormat(path) => raise::<InputError>(
-            py,
-            text.clone(),
-            text,
-            Place {
-                file: Some(path.display().to_string()),
-                ..Place::default()
-            },
-        ),
+        SceneError::Io { path, error } => {
+            raise::<FileError>(py, text, error.to_string(), Place::file(path.display()))
+        }
+        SceneError::Sdf { path, error } => {
+            raise::<InputError>(py, text, error.to_string(), Place::file(path.display()))
+        }
+        SceneError::UnknownMeshFormat(path) => {
+            raise::<InputError>(py, text.clone(), text, Place::file(path.display()))
+        }
         SceneError::Json {
             path,
             line,
@@ -176,35 +168,16 @@ pub fn render_to_py(error: render::RenderError) -> PyErr {
                     field: Some(field.to_string()),
                     ..Place::default()
                 },
-                None => Place {
-                    file: Some(input),
-                    ..Place::default()
-                },
+                None => Place::file(input),
             };
             Python::attach(|py| raise::<InputError>(py, text, message, place))
         }
-        RenderError::Io { path, error } => Python::attach(|py| {
-            raise::<FileError>(
-                py,
-                text,
-                error.to_string(),
-                Place {
-                    file: Some(path.display().to_string()),
-                    ..Place::default()
-                },
-            )
-        }),
-        RenderError::Encode { path, message } => Python::attach(|py| {
-            raise::<FileError>(
-                py,
-                text,
-                message,
-                Place {
-                    file: Some(path.display().to_string()),
-                    ..Place::default()
-                },
-            )
-        }),
+        RenderError::Io { path, error } => {
+            Python::attach(|py| raise::<FileError>(py, text, error.to_string(), Place::file(path.display())))
+        }
+        RenderError::Encode { path, message } => {
+            Python::attach(|py| raise::<FileError>(py, text, message, Place::file(path.display())))
+        }
         _ => Python::attach(|py| raise::<InputError>(py, text.clone(), text, Place::default())),
     }
 }
