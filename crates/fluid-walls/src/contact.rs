@@ -308,22 +308,35 @@ mod tests {
         Wall::new(g).with_body(body)
     }
 
+    /// Step `s` of `dt` seconds of the walls under gravity, with the particles `p`, `v`
+    /// of `particle_mass` kg each and no wall pressure.
+    fn step(
+        walls: &mut SdfWalls,
+        s: usize,
+        dt: Real,
+        particle_mass: Real,
+        p: &mut [Point],
+        v: &mut [Vector],
+    ) {
+        walls.set_time(s as Real * dt).unwrap();
+        walls
+            .push(&sph_core::FluidPush {
+                loads: &[],
+                dt,
+                gravity: Vector::new(0.0, -9.81, 0.0),
+                particle_mass,
+            })
+            .unwrap();
+        walls.advance(p, v, dt).unwrap();
+    }
+
     /// Steps the walls with no fluid for `seconds` at `dt`, returning the body's height
     /// at each step.
     fn fall(walls: &mut SdfWalls, dt: Real, seconds: Real) -> Vec<(Real, Vector)> {
         let steps = (seconds / dt).round() as usize;
         let mut track = Vec::with_capacity(steps);
         for s in 0..steps {
-            walls.set_time(s as Real * dt).unwrap();
-            walls
-                .push(&sph_core::FluidPush {
-                    loads: &[],
-                    dt,
-                    gravity: Vector::new(0.0, -9.81, 0.0),
-                    particle_mass: 0.0,
-                })
-                .unwrap();
-            walls.advance(&mut [], &mut [], dt).unwrap();
+            step(walls, s, dt, 0.0, &mut [], &mut []);
             let b = walls.bodies().flatten().next().unwrap();
             track.push((b.position().y, b.linear_velocity()));
         }
@@ -396,19 +409,6 @@ mod tests {
             walls.push(dynamic(sphere, Vector::zeros(), Vector::zeros(), Vector::zeros()));
             SdfWalls::new(walls, Box::new(Predictive::variant(Variant::Exact))).unwrap()
         };
-        let step = |walls: &mut SdfWalls, s: usize, p: &mut [Point], v: &mut [Vector]| {
-            let dt = 0.005;
-            walls.set_time(s as Real * dt).unwrap();
-            walls
-                .push(&sph_core::FluidPush {
-                    loads: &[],
-                    dt,
-                    gravity: Vector::new(0.0, -9.81, 0.0),
-                    particle_mass: 1e-3,
-                })
-                .unwrap();
-            walls.advance(p, v, dt).unwrap();
-        };
         // A rain falling onto the sphere from just above it.
         let mut p: Vec<Point> = (0..25)
             .map(|i| Point::new(0.02 * (i % 5) as Real - 0.04, 0.42, 0.02 * (i / 5) as Real - 0.04))
@@ -416,7 +416,7 @@ mod tests {
         let mut v = vec![Vector::new(0.0, -3.0, 0.0); p.len()];
         let mut straight = build();
         for s in 0..2 {
-            step(&mut straight, s, &mut p, &mut v);
+            step(&mut straight, s, 0.005, 1e-3, &mut p, &mut v);
         }
         let pending = straight.bodies().flatten().next().unwrap().loads().impulse;
         assert!(pending.y < 0.0, "the rain's impulse waits on the body: {pending}");
@@ -424,8 +424,8 @@ mod tests {
         resumed.set_state(&straight.state()).unwrap();
         let (mut q, mut u) = (p.clone(), v.clone());
         for s in 2..12 {
-            step(&mut straight, s, &mut p, &mut v);
-            step(&mut resumed, s, &mut q, &mut u);
+            step(&mut straight, s, 0.005, 1e-3, &mut p, &mut v);
+            step(&mut resumed, s, 0.005, 1e-3, &mut q, &mut u);
         }
         assert_eq!(straight.state(), resumed.state());
         assert_eq!((p, v), (q, u));
