@@ -36,8 +36,8 @@ from pathlib import Path
 
 sys.dont_write_bytecode = True  # importing plate.py must not leave a __pycache__ in the tree
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plate import StdoutToFile, solver_iterations  # noqa: E402  (helpers shared with the plate)
-from run import effective_settings, find_libgl, LIBGL  # noqa: E402
+from plate import StdoutToFile, ensure_environment, solver_iterations  # noqa: E402  (helpers shared with the plate)
+from run import effective_settings  # noqa: E402
 
 RADIUS = 0.005
 SPACING = 2.0 * RADIUS
@@ -85,20 +85,6 @@ def parse_args(argv):
     if args.read_thinwall is None and args.dt is None:
         p.error("--dt is required to run the peer")
     return args
-
-
-def ensure_environment(threads):
-    """Re-exec once with the preload and thread count in place: both must be set before the library loads."""
-    want = str(threads)
-    preload_ok = LIBGL in os.environ.get("LD_PRELOAD", "")
-    if preload_ok and os.environ.get("OMP_NUM_THREADS") == want:
-        return
-    if os.environ.get("SPLASH_FLOAT_REEXEC"):
-        sys.exit("floating.py: could not set LD_PRELOAD/OMP_NUM_THREADS")
-    env = dict(os.environ, OMP_NUM_THREADS=want, SPLASH_FLOAT_REEXEC="1")
-    if not preload_ok:
-        env["LD_PRELOAD"] = find_libgl() + (":" + env["LD_PRELOAD"] if env.get("LD_PRELOAD") else "")
-    os.execve(sys.executable, [sys.executable] + sys.argv, env)
 
 
 def write_obj(path, vertices, triangles):
@@ -334,7 +320,7 @@ def main(argv):
     if args.read_thinwall is not None:
         read_thinwall(args, spec)
         return
-    ensure_environment(args.threads)
+    ensure_environment(args.threads, "floating.py")
 
     import numpy as np
     from importlib.metadata import version as pkg_version

@@ -53,14 +53,16 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
-def ensure_environment(threads):
-    """Re-exec once with the preload and thread count in place: both must be set before the library loads."""
+def ensure_environment(threads, script="plate.py"):
+    """Re-exec once with the preload and thread count in place: both must be set before the library loads.
+
+    ``script`` names the caller in the error (the floating-body script shares this)."""
     want = str(threads)
     preload_ok = LIBGL in os.environ.get("LD_PRELOAD", "")
     if preload_ok and os.environ.get("OMP_NUM_THREADS") == want:
         return
     if os.environ.get("SPLASH_PLATE_REEXEC"):
-        sys.exit("plate.py: could not set LD_PRELOAD/OMP_NUM_THREADS")
+        sys.exit(f"{script}: could not set LD_PRELOAD/OMP_NUM_THREADS")
     env = dict(os.environ, OMP_NUM_THREADS=want, SPLASH_PLATE_REEXEC="1")
     if not preload_ok:
         env["LD_PRELOAD"] = find_libgl() + (":" + env["LD_PRELOAD"] if env.get("LD_PRELOAD") else "")
