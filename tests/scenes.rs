@@ -433,3 +433,24 @@ fn a_blown_up_run_writes_the_state_whose_density_error_it_reports(#[case] rate: 
     let (at_again, density_again, _) = read_frame(&dir.join(format!("frame_{:05}.vtk", summary.frames - 1)));
     assert_eq!((at_again, density_again), (at, density));
 }
+
+/// A run that fails on its first step still reports the time it spent: the clock runs
+/// from the start of the steps, not only between frames.
+#[test]
+fn a_run_failing_at_its_first_step_reports_its_wall_time() {
+    let text = DROP.replace(r#""max_density_error": 0.02"#, r#""max_speed": 0.01"#);
+    let scene = LoadedScene::from_text(text, Path::new("drop.json"), Path::new(".")).unwrap();
+    let dir = scratch("first-step-fails");
+    let e = run::run(&scene, &dir, RunOptions::default(), &mut go).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            scene::SceneError::Sph(sph_core::SphError::BlowUp { step: 0, .. })
+        ),
+        "expected a blow-up at the first step, got {e}"
+    );
+    let summary: Summary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((summary.status.as_str(), summary.steps), ("failed", 0));
+    assert!(summary.wall_time > 0.0, "wall time {} s", summary.wall_time);
+}

@@ -503,7 +503,14 @@ impl Runner<'_> {
         // The same slack as `Simulation::run_until`, so the last step is not one too many.
         while !sph_core::time_reached(self.sim.time(), duration) {
             let start_time = self.sim.time();
-            let r = self.sim.step()?;
+            let r = match self.sim.step() {
+                Ok(r) => r,
+                Err(e) => {
+                    // The failed run's summary counts the time spent up to the failure.
+                    self.state.wall_seconds += clock.elapsed().as_secs_f64();
+                    return Err(e.into());
+                }
+            };
             let t = &mut self.state.totals;
             t.particle_steps += r.particles as u64;
             t.emitted += r.emitted as u64;
