@@ -40,6 +40,16 @@ fn cli(args: &[&str]) -> anyhow::Result<thinwall::Outcome> {
     thinwall::run(std::iter::once("thinwall").chain(args.iter().copied()))
 }
 
+/// Runs `thinwall study NAME --quick` over the shipped scenes into a scratch directory
+/// `dir`, and returns that directory.
+fn quick_study(name: &str, dir: &str) -> anyhow::Result<PathBuf> {
+    let out = scratch(dir);
+    let scenes = scenes_dir();
+    let (out_s, scenes_s) = (out.to_str().unwrap(), scenes.to_str().unwrap());
+    cli(&["study", name, "--quick", "--out", out_s, "--scenes", scenes_s])?;
+    Ok(out)
+}
+
 /// A run that completed reached the scene's duration with no failure; one that did not
 /// stopped before it at the step its failure names.
 fn assert_run_ended_as_reported(r: &SceneRun, duration: f64) {
@@ -62,17 +72,7 @@ fn assert_svg(path: &Path) {
 
 #[test]
 fn leakage_quick_holds_with_predictive_and_the_baseline_leaks_more_at_longer_steps() -> anyhow::Result<()> {
-    let out = scratch("leakage");
-    let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
-    cli(&[
-        "study",
-        "leakage",
-        "--quick",
-        "--out",
-        out_s,
-        "--scenes",
-        scenes.to_str().unwrap(),
-    ])?;
+    let out = quick_study("leakage", "leakage")?;
     let study: LeakageStudy = serde_json::from_str(&std::fs::read_to_string(out.join("leakage.json"))?)?;
     assert_eq!(study.scenes.len(), 2);
     for scene in &study.scenes {
@@ -172,17 +172,7 @@ fn the_study_runner_agrees_with_a_scene_run(#[case] mode: Mode) {
 
 #[test]
 fn cost_accuracy_quick_table_is_well_formed_and_predictive_is_at_least_as_accurate() -> anyhow::Result<()> {
-    let out = scratch("cost");
-    let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
-    cli(&[
-        "study",
-        "cost-accuracy",
-        "--quick",
-        "--out",
-        out_s,
-        "--scenes",
-        scenes.to_str().unwrap(),
-    ])?;
+    let out = quick_study("cost-accuracy", "cost")?;
     let study: CostAccuracyStudy =
         serde_json::from_str(&std::fs::read_to_string(out.join("cost_accuracy.json"))?)?;
     let c = CostAccuracyConfig::quick();
@@ -421,17 +411,7 @@ fn committed_stability_modes_study_is_current() -> anyhow::Result<()> {
 /// sphere never sinks into the floor, and where each should settle is Archimedes'.
 #[test]
 fn buoyancy_quick_moves_the_bodies_without_leaks() -> anyhow::Result<()> {
-    let out = scratch("buoyancy");
-    let (out_s, scenes) = (out.to_str().unwrap(), scenes_dir());
-    cli(&[
-        "study",
-        "buoyancy",
-        "--quick",
-        "--out",
-        out_s,
-        "--scenes",
-        scenes.to_str().unwrap(),
-    ])?;
+    let out = quick_study("buoyancy", "buoyancy")?;
     let study: BuoyancyStudy = serde_json::from_str(&std::fs::read_to_string(out.join("buoyancy.json"))?)?;
     assert_eq!(study.scenes.len(), 2);
     let (boxed, sphere) = (&study.scenes[0], &study.scenes[1]);
