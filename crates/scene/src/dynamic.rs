@@ -216,12 +216,10 @@ impl DynamicDesc {
     /// a thin shell by about half a spacing on each side.
     fn density_ratio(
         &self,
-        body: &BodyDesc,
         geometry: &Geometry,
         rest_density: Real,
         spacing: Real,
     ) -> Result<Real, DynamicFault> {
-        let m = self.rigid_mass(body, geometry)?.mass;
         let volume = match (geometry.side(), geometry.surface()) {
             (Side::Shell, Surface::Mesh(mesh)) => {
                 // At unit thickness the shell's volume is its area.
@@ -240,6 +238,13 @@ impl DynamicDesc {
                     .map_err(|e| fault("", e.to_string()))?
                     .volume
             }
+        };
+        // The mass as given; the body's other checks passed when it was loaded.
+        let m = match (self.density, self.mass, self.areal_density) {
+            (Some(d), _, _) => d.0 * volume,
+            (None, Some(m), _) => m.0,
+            (None, None, Some(a)) => a.0 * volume / spacing,
+            (None, None, None) => unreachable!("a loaded dynamic body gives one of the three"),
         };
         Ok(m / (rest_density * volume))
     }
@@ -270,7 +275,7 @@ pub(crate) fn check_dynamic(
             continue;
         }
         let ratio = desc
-            .density_ratio(&b.desc, &b.geometry, rest_density, spacing)
+            .density_ratio(&b.geometry, rest_density, spacing)
             .map_err(|(field, message)| fault(&format!("bodies[{k}].{field}"), message))?;
         if ratio < MIN_DENSITY_RATIO {
             let what = if b.geometry.side() == Side::Shell {
